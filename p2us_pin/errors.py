@@ -1,0 +1,54 @@
+"""Exceptions raised by p2us-pin.
+
+Every error a user can cause derives from :class:`P2usError`; its message is one line that says
+what is wrong and what to do. The command line prints ``error: <message>`` and exits with code 2.
+"""
+
+from __future__ import annotations
+
+
+class P2usError(Exception):
+    """Base class of every user-facing error (bad input, unreachable pose, divergence...)."""
+
+
+class URDFError(P2usError):
+    """The URDF file is missing or malformed (urdfdom's own message is included)."""
+
+
+class LoopError(P2usError):
+    """A ``<loop>`` element is malformed or names an unknown link."""
+
+
+class ActuationError(P2usError):
+    """A ``<transmission>`` names an unknown joint, or the actuation cannot be used."""
+
+
+class InertiaError(P2usError):
+    """A link on a moving joint has no (or a degenerate) inertia."""
+
+
+class AssemblyError(P2usError):
+    """The loops cannot be closed for the requested actuation (outside the workspace)."""
+
+
+class UnreachableError(P2usError):
+    """A task-space pose is outside the reachable workspace."""
+
+
+class SingularityError(P2usError):
+    """The configuration is singular (constraint Jacobian rank loss or ill-conditioned reduced M)."""
+
+
+class ConfigError(P2usError):
+    """A scenario configuration key or value is invalid."""
+
+
+class SimulationDiverged(P2usError):
+    """A simulation produced NaN, lost its loop closure or left the workspace.
+
+    ``log`` holds everything computed up to the failure.
+    """
+
+    def __init__(self, message: str, log=None):
+        super().__init__(message)
+        self.log = log

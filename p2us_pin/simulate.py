@@ -1,0 +1,286 @@
+"""Closed-loop simulation on the constraint manifold.
+
+Integrator (default ``"rk4"``): classical 4th-order Runge-Kutta on the full state (q, v) with
+accelerations from ``pin.constraintDynamics`` (no Baumgarte term), each step followed by a projection
+of q (min-norm Newton on the loop residual) and of v (onto ker J_c). The projection removes the
+O(dt^5) drift of each step, so the loop residual stays at round-off and the energy error is the
+RK4 truncation error. ``"semi_implicit"`` (Euler with Baumgarte stabilisation, no projection) is
+kept as the common low-order reference.
+
+Control runs at ``control_dt`` (a multiple of ``dt``) with zero-order hold between ticks.
+A controller is any callable ``controller(t, state, terms, ref) -> tau_a`` (see
+:mod:`controllers.base`); ``terms`` are the reduced terms of the *controller's* model ``nominal``
+at the measured state, so plant and controller models may differ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import SimulationDiverged
+from .robot import Robot
+
+
+@dataclass
+class State:
+    """Measured state handed to controllers (SI units)."""
+
+    t: float
+    q: np.ndarray  # full configuration (nq,)
+    v: np.ndarray  # full velocity (nv,)
+    qa: np.ndarray  # actuated positions (na,)
+    va: np.ndarray  # actuated velocities (na,)
+
+
+@dataclass
+class Reference:
+    """Desired motion at one instant: actuated (qa, va, aa) and task space (x, xd, xdd)."""
+
+    qa: np.ndarray
+    va: np.ndarray
+    aa: np.ndarray
+    x: np.ndarray | None = None
+    xd: np.ndarray | None = None
+    xdd: np.ndarray | None = None
+
+
+@dataclass
+class JointSpring:
+    """Linear springs on the actuated joints: tau = -k (qa - rest); energy 1/2 k |qa - rest|^2."""
+
+    k: np.ndarray
+    rest: np.ndarray
+
+    def force(self, qa: np.ndarray) -> np.ndarray:
+        return -self.k * (qa - self.rest)
+
+    def energy(self, qa: np.ndarray) -> np.ndarray:
+        return 0.5 * np.sum(self.k * (qa - self.rest) ** 2, axis=-1)
+
+
+@dataclass
+class SimulationLog:
+    """Time series of one run (row i is time t[i]); energies in J, residual in m (inf-norm)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    qa: np.ndarray
+    va: np.ndarray
+    tau: np.ndarray  # actuator efforts applied from t[i] to t[i+1]
+    disturbance: np.ndarray
+    residual: np.ndarray
+    x: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    kinetic: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    potential: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    spring: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    x_ref: np.ndarray | None = None
+    qa_ref: np.ndarray | None = None
+    wall_s: float = 0.0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def energy(self) -> np.ndarray:
+        """Total mechanical energy (kinetic + gravity + springs) [J]."""
+        return self.kinetic + self.potential + self.spring
+
+    @property
+    def error(self) -> np.ndarray | None:
+        """Task-space error x - x_ref (n, nx), if a reference was tracked."""
+        return None if self.x_ref is None else self.x - self.x_ref
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {k: getattr(self, k) for k in ("t", "q", "v", "qa", "va", "tau", "disturbance", "residual", "x",
+                                            "kinetic", "potential", "spring")}
+        out["energy"] = self.energy
+        if self.x_ref is not None:
+            out["x_ref"] = self.x_ref
+            out["qa_ref"] = self.qa_ref
+        return out
+
+
+def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
+    n = len(log.t)
+    log.x = np.array([robot.task_position(log.q[i]) for i in range(n)]).reshape(n, robot.nx)
+    e = np.array([robot.energy(log.q[i], log.v[i]) for i in range(n)]).reshape(n, 2)
+    log.kinetic, log.potential = e[:, 0], e[:, 1]
+    log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
+    return log
+
+
+def simulate(
+    robot: Robot,
+    controller: Callable | None = None,
+    duration: float = 10.0,
+    dt: float = 1e-3,
+    q0: np.ndarray | None = None,
+    v0: np.ndarray | None = None,
+    *,
+    control_dt: float | None = None,
+    nominal: Robot | None = None,
+    reference: Callable[[float], Reference] | None = None,
+    disturbance: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
+    spring: JointSpring | None = None,
+    integrator: str = "rk4",
+    residual_tol: float = 1e-6,
+    check_limits: bool = True,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+    progress: bool = False,
+    label: str = "",
+) -> SimulationLog:
+    """Simulate ``robot`` (the plant) for ``duration`` seconds at step ``dt``.
+
+    ``controller``: ``controller(t, state, terms, ref) -> tau_a`` or None (passive).
+    ``nominal``: the controller's model (default: the plant itself).
+    ``reference``: ``reference(t) -> Reference`` handed to the controller and logged.
+    ``disturbance``: ``disturbance(t, qa, va) -> tau_a`` added to the actuator efforts (continuous in time).
+    ``spring``: optional actuated-joint springs (part of the plant, counted in the energy).
+
+    Raises :class:`SimulationDiverged` (with ``.log`` up to the last good step) on NaN, loss of
+    loop closure (residual above ``residual_tol``) or an actuated joint leaving its limits.
+    """
+    import time
+
+    if integrator not in ("rk4", "semi_implicit"):
+        raise ValueError(f"integrator '{integrator}': use 'rk4' or 'semi_implicit'")
+    if dt <= 0 or duration <= 0:
+        raise ValueError("dt and duration must be positive")
+    m = robot.model
+    nominal = nominal or robot
+    n = int(round(duration / dt))
+    ctrl_every = 1 if control_dt is None else max(1, int(round(control_dt / dt)))
+    q = (robot.q_home if q0 is None else np.asarray(q0, float)).copy()
+    v = np.zeros(robot.nv) if v0 is None else np.asarray(v0, float).copy()
+    q, v, _ = robot.project(q, v)
+    q, v, _ = robot.project(q, v)
+    ia, iq = robot.idx_va, robot.idx_qa
+    lo, hi = robot.qa_lower - 1e-9, robot.qa_upper + 1e-9
+    has_limits = check_limits and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)
+    _set_baumgarte(robot, baumgarte if integrator == "semi_implicit" else (0.0, 0.0))
+
+    T = np.arange(n + 1) * dt
+    Q = np.empty((n + 1, robot.nq))
+    V = np.empty((n + 1, robot.nv))
+    TAU = np.zeros((n + 1, robot.na))
+    DIST = np.zeros((n + 1, robot.na))
+    RES = np.zeros(n + 1)
+    XR = np.full((n + 1, robot.nx), np.nan) if reference is not None else None
+    QR = np.full((n + 1, robot.na), np.nan) if reference is not None else None
+    tau_a = np.zeros(robot.na)
+
+    def accel(tt, qq, vv):
+        f = tau_a.copy()
+        if disturbance is not None:
+            f = f + disturbance(tt, qq[iq], vv[ia])
+        if spring is not None:
+            f = f + spring.force(qq[iq])
+        return robot.forward_dynamics(qq, vv, f)
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc=label or robot.name, unit="step", leave=False, mininterval=0.5)
+    t0 = time.perf_counter()
+    last = 0
+    failure = None
+    res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+    for k in range(n + 1):
+        t = T[k]
+        Q[k], V[k] = q, v
+        last = k
+        # ---- checks
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            failure = f"simulation diverged at t = {t:.4f} s: NaN in the state"
+            break
+        if has_limits and (np.any(q[iq] < lo) or np.any(q[iq] > hi)):
+            j = int(np.argmax(np.maximum(lo - q[iq], q[iq] - hi)))
+            failure = (f"simulation diverged at t = {t:.4f} s: actuated joint '{robot.actuated_joints[j]}' left its "
+                       f"range [{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {q[iq][j]:.4g})")
+            break
+        # ---- control (zero-order hold)
+        ref = reference(t) if reference is not None else None
+        if ref is not None:
+            QR[k] = ref.qa
+            if ref.x is not None:
+                XR[k] = ref.x
+        if controller is not None and k % ctrl_every == 0:
+            state = State(t, q, v, q[iq].copy(), v[ia].copy())
+            try:
+                terms = nominal.reduced_terms(q, v)
+            except Exception as exc:  # singular state: stop, keep the log
+                failure = f"simulation stopped at t = {t:.4f} s: {exc}"
+                break
+            tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
+            if not np.all(np.isfinite(tau_a)):
+                failure = f"simulation diverged at t = {t:.4f} s: the controller returned a non-finite effort"
+                break
+        TAU[k] = tau_a
+        if disturbance is not None:
+            DIST[k] = disturbance(t, q[iq], v[ia])
+        if k == n:
+            RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+            if RES[k] > residual_tol:
+                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m"
+            break
+        # ---- integrate one step
+        if integrator == "rk4":
+            h = dt
+            a1 = accel(t, q, v)
+            # constraintDynamics has just run forward kinematics at q: the residual of this step is free
+            RES[k] = float(np.abs(robot._residual_from_data()).max()) if robot.nc else 0.0
+            if RES[k] > residual_tol:
+                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m"
+                break
+            q2 = pin.integrate(m, q, 0.5 * h * v)
+            v2 = v + 0.5 * h * a1
+            a2 = accel(t + 0.5 * h, q2, v2)
+            q3 = pin.integrate(m, q, 0.5 * h * v2)
+            v3 = v + 0.5 * h * a2
+            a3 = accel(t + 0.5 * h, q3, v3)
+            q4 = pin.integrate(m, q, h * v3)
+            v4 = v + h * a3
+            a4 = accel(t + h, q4, v4)
+            q = pin.integrate(m, q, h / 6.0 * (v + 2 * v2 + 2 * v3 + v4))
+            v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            q, v, _ = robot.project(q, v)
+        else:
+            RES[k] = res
+            if res > residual_tol:
+                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {res:.3g} m exceeds {residual_tol:g} m"
+                break
+            a = accel(t, q, v)
+            v = v + dt * a
+            q = pin.integrate(m, q, dt * v)
+            res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+        if bar is not None:
+            bar.update(1)
+    wall = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+    end = last + 1
+    log = SimulationLog(
+        T[:end], Q[:end], V[:end], Q[:end][:, iq], V[:end][:, ia], TAU[:end], DIST[:end], RES[:end],
+        x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,
+        meta={"integrator": integrator, "dt": dt, "control_dt": dt * ctrl_every, "steps": end - 1,
+              "completed": failure is None},
+    )
+    _finalize(robot, log, spring)
+    if failure is not None:
+        log.meta["failure"] = failure
+        raise SimulationDiverged(failure, log)
+    return log
+
+
+def _set_baumgarte(robot: Robot, gains: tuple[float, float]) -> None:
+    kp, kd = gains
+    cms = robot.constraint_models
+    for i in range(len(cms)):
+        cms[i].setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(float(kp), float(kd)))
+    if robot.constraint_models.__len__():
+        # the constraint data must be re-initialised after a change of the models
+        pin.initConstraintDynamics(robot.model, robot.data, robot.constraint_models, robot.constraint_datas)

@@ -1,0 +1,247 @@
+"""URDF in, Pinocchio model out: the one way robots enter p2us-pin.
+
+A URDF describes a kinematic *tree*. Closed-loop mechanisms add three documented extension elements
+(see ``docs/urdf_extensions.md``), which urdfdom and other URDF tools ignore:
+
+``<loop name="..." type="ball|weld">``
+    closes a loop between two links: two ``<link name="..."><origin xyz="..." rpy="..."/></link>``
+    children give the closing frame on each link (``ball`` = coincident points, 3 rows;
+    ``weld`` = coincident frames, 6 rows).
+``<transmission>``
+    the standard ROS element; every ``<joint name>`` it names is actuated (1-DOF joints only).
+    A URDF without any transmission actuates every 1-DOF joint (a serial arm).
+``<task_frame link="..." type="position|pose"/>``
+    the end-effector link and what the task space is (3-vector, or position + roll-pitch-yaw).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import importlib.metadata
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ActuationError, InertiaError, LoopError, URDFError
+
+BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5")
+ERD_PREFIX = "example-robot-data:"
+#: short names of example-robot-data robots (relative paths under its ``robots`` folder)
+ERD_ROBOTS = {
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
+    "kinova": "kinova_description/robots/kinova.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+}
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """A loop-closure element: ``type`` is "ball" or "weld"; placements are in the links' frames."""
+
+    name: str
+    type: str
+    link1: str
+    placement1: pin.SE3
+    link2: str
+    placement2: pin.SE3
+
+
+@dataclass
+class URDFDescription:
+    """Everything read from one URDF file."""
+
+    path: Path
+    model: pin.Model
+    loops: list[LoopSpec] = field(default_factory=list)
+    actuated: list[str] = field(default_factory=list)
+    task_link: str | None = None
+    task_type: str = "position"
+    package_dirs: list[str] = field(default_factory=list)
+    name: str = ""
+
+
+def erd_robots_dir() -> Path:
+    """The ``robots`` share folder of the installed example-robot-data package."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - dependency
+        raise URDFError("example-robot-data is not installed: pip install example-robot-data") from exc
+    return Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
+
+
+def bundled_dir() -> Path:
+    """Folder of the bundled URDFs: package data when installed, ``urdf/`` in a source checkout."""
+    src = Path(__file__).resolve().parents[1] / "urdf"
+    try:
+        pkg = Path(str(resources.files("p2us_pin.bundled_urdf")))
+        if (pkg / "p2us.urdf").is_file():
+            return pkg
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return src
+
+
+def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
+    """Turn a bundled name, ``example-robot-data:NAME`` or a file path into (path, package dirs)."""
+    s = str(name_or_path)
+    if s.startswith(ERD_PREFIX):
+        key = s[len(ERD_PREFIX):]
+        rel = ERD_ROBOTS.get(key, key)
+        root = erd_robots_dir()
+        path = root / rel
+        if not path.is_file():
+            raise URDFError(
+                f"unknown example-robot-data robot '{key}': use one of {sorted(ERD_ROBOTS)} "
+                f"or a path under {root}"
+            )
+        return path, [str(root)]
+    if s in BUNDLED:
+        path = bundled_dir() / f"{s}.urdf"
+        return path, [str(path.parent)]
+    path = Path(s).expanduser()
+    if not path.is_file():
+        hint = f" (bundled robots: {', '.join(BUNDLED)})" if os.sep not in s and not s.endswith(".urdf") else ""
+        raise URDFError(f"URDF file not found: {s}{hint}")
+    return path.resolve(), [str(path.resolve().parent)]
+
+
+@contextlib.contextmanager
+def _capture_stderr():
+    """Capture what C++ code writes on file descriptor 2 (urdfdom reports its errors there)."""
+    buf = tempfile.TemporaryFile(mode="w+b")
+    saved = os.dup(2)
+    try:
+        os.dup2(buf.fileno(), 2)
+        out: list[str] = []
+        yield out
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        buf.seek(0)
+        out.append(buf.read().decode(errors="replace"))
+        buf.close()
+
+
+def _origin(el: ET.Element | None) -> pin.SE3:
+    if el is None:
+        return pin.SE3.Identity()
+    xyz = np.array([float(c) for c in el.get("xyz", "0 0 0").split()])
+    rpy = np.array([float(c) for c in el.get("rpy", "0 0 0").split()])
+    if xyz.shape != (3,) or rpy.shape != (3,):
+        raise ValueError("origin needs three numbers in xyz and rpy")
+    return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
+
+
+def _did_you_mean(word: str, options) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
+    """Read a URDF (with the loop / actuation / task extensions) into a Pinocchio model.
+
+    Raises :class:`URDFError` (with urdfdom's own message), :class:`LoopError`,
+    :class:`ActuationError` or :class:`InertiaError`.
+    """
+    path, package_dirs = resolve_urdf(name_or_path)
+    text = path.read_text(errors="replace")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise URDFError(f"{path}: malformed XML: {exc}") from None
+    if root.tag != "robot":
+        raise URDFError(f"{path}: root element is <{root.tag}>, a URDF needs <robot>")
+    with _capture_stderr() as err:
+        try:
+            model = pin.buildModelFromXML(text)
+            failed = None
+        except (ValueError, RuntimeError) as exc:
+            failed = exc
+    if failed is not None:
+        detail = " ".join(line.strip() for line in err[0].splitlines() if line.strip())
+        raise URDFError(f"{path}: not a valid URDF: {detail or failed}") from None
+
+    links = {el.get("name") for el in root.findall("link")}
+    joints = {el.get("name"): el for el in root.findall("joint")}
+
+    loops: list[LoopSpec] = []
+    for el in root.findall("loop"):
+        name = el.get("name") or f"loop{len(loops)}"
+        kind = el.get("type", "ball")
+        if kind not in ("ball", "weld"):
+            raise LoopError(f"{path}: loop '{name}' has type '{kind}'; use 'ball' or 'weld'")
+        ends = el.findall("link")
+        if len(ends) != 2:
+            raise LoopError(f"{path}: loop '{name}' needs exactly two <link> children, found {len(ends)}")
+        names, places = [], []
+        for end in ends:
+            ln = end.get("name")
+            if ln not in links:
+                raise LoopError(
+                    f"{path}: loop '{name}' names unknown link '{ln}'{_did_you_mean(str(ln), links)}"
+                )
+            try:
+                places.append(_origin(end.find("origin")))
+            except ValueError as exc:
+                raise LoopError(f"{path}: loop '{name}', link '{ln}': {exc}") from None
+            names.append(ln)
+        if names[0] == names[1]:
+            raise LoopError(f"{path}: loop '{name}' closes link '{names[0]}' on itself")
+        loops.append(LoopSpec(name, kind, names[0], places[0], names[1], places[1]))
+
+    actuated: list[str] = []
+    for tr in root.findall("transmission"):
+        for j in tr.findall("joint"):
+            jn = j.get("name")
+            if jn not in joints:
+                raise ActuationError(
+                    f"{path}: transmission '{tr.get('name')}' names unknown joint '{jn}'{_did_you_mean(str(jn), joints)}"
+                )
+            if joints[jn].get("type") not in ("prismatic", "revolute"):
+                raise ActuationError(
+                    f"{path}: joint '{jn}' of type '{joints[jn].get('type')}' cannot be actuated; "
+                    "only prismatic and revolute joints can"
+                )
+            actuated.append(jn)
+    if not root.findall("transmission"):
+        actuated = [
+            model.names[i] for i in range(1, model.njoints)
+            if model.joints[i].nv == 1 and model.joints[i].nq == 1
+        ]
+
+    task_link, task_type = None, "position"
+    tf = root.find("task_frame")
+    if tf is not None:
+        task_link = tf.get("link")
+        task_type = tf.get("type", "position")
+        if task_link not in links:
+            raise URDFError(f"{path}: task_frame names unknown link '{task_link}'{_did_you_mean(str(task_link), links)}")
+        if task_type not in ("position", "pose"):
+            raise URDFError(f"{path}: task_frame type '{task_type}'; use 'position' or 'pose'")
+
+    _check_inertias(path, model, root)
+    return URDFDescription(path, model, loops, actuated, task_link, task_type, package_dirs, root.get("name", ""))
+
+
+def _check_inertias(path: Path, model: pin.Model, root: ET.Element) -> None:
+    """Every body on a moving joint needs a real inertia (pin silently gives zero mass otherwise)."""
+    child_of = {j.get("name"): j.find("child").get("link") for j in root.findall("joint") if j.find("child") is not None}
+    for jid in range(1, model.njoints):
+        if model.joints[jid].nv == 0:
+            continue
+        Y = model.inertias[jid]
+        if Y.mass <= 0.0 and np.trace(Y.inertia) <= 0.0:
+            link = child_of.get(model.names[jid], "?")
+            raise InertiaError(
+                f"{path}: link '{link}' on moving joint '{model.names[jid]}' has no inertia; "
+                "add an <inertial> element with a positive mass (and inertia)"
+            )
