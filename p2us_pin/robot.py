@@ -58,10 +58,10 @@ class _End:
     placement: pin.SE3  # closing frame in the joint frame
 
 
-def _cross_cols(p: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """p_i x W[:, k] for points p (n, 3) and columns of W (3, nv): shape (n, 3, nv)."""
-    a, b, c = p[:, 0, None], p[:, 1, None], p[:, 2, None]
-    return np.stack([b * W[2] - c * W[1], c * W[0] - a * W[2], a * W[1] - b * W[0]], axis=1)
+#: (3, 9) map with (p @ _SKEW).reshape(3, 3) = -[p]x (minus the cross-product matrix of p)
+_SKEW = -np.array(
+    [[0, 0, 0, 0, 0, -1, 0, 1, 0], [0, 0, 1, 0, 0, 0, -1, 0, 0], [0, -1, 0, 1, 0, 0, 0, 0, 0]], dtype=float
+)
 
 
 def _cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
@@ -123,6 +123,15 @@ class Robot:
                 jm = m.joints[k]
                 self._support_mask[j, jm.idx_v: jm.idx_v + jm.nv] = True
         self._end_mask = self._support_mask[self._end_joint] if len(ends) else np.zeros((0, self.nv), bool)
+        self._end_mask3 = np.repeat(self._end_mask[:, None, :].astype(float), 3, axis=1)
+        nl, E = len(self.loops), len(ends)
+        # rows of point 2 - point 1 for each loop, as a (3 nl x 3 E) signed selection
+        self._diff = np.zeros((3 * nl, 3 * E))
+        for i in range(nl):
+            self._diff[3 * i: 3 * i + 3, 3 * (nl + i): 3 * (nl + i) + 3] = np.eye(3)
+            self._diff[3 * i: 3 * i + 3, 3 * i: 3 * i + 3] = -np.eye(3)
+        wi = [i for i, lp in enumerate(self.loops) if lp.type == "weld"]
+        self._weld_rows = self._diff[np.concatenate([np.arange(3 * i, 3 * i + 3) for i in wi])] if wi else None
         cms, cds = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
         for cm in self.constraint_models:
             cms.append(cm)
@@ -155,7 +164,12 @@ class Robot:
         self.q_neutral = pin.neutral(m)
         self.q_home = self.q_neutral.copy()
         if self.loops:
-            self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_va, label="home pose")
+            # home: the task frame where the tree's neutral configuration puts it (for a floating
+            # platform, its joint origin), every loop closed; else the actuation of the neutral pose
+            try:
+                self.q_home = self.full_inverse_kinematics(self.task_position(self.q_neutral), self.q_neutral)
+            except UnreachableError:
+                self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_va, label="home pose")
         self._limbs = None  # closed-form inverse kinematics, built on demand (see limbs.py)
 
     # ---------------------------------------------------------------------------------------------
@@ -218,7 +232,7 @@ class Robot:
         """World positions of every closing frame (needs data.oMi up to date), shape (2 nl, 3)."""
         oMi = self.data.oMi
         H = np.array([oMi[j].homogeneous for j in self._ujoints])[self._end_u]
-        self._P = H[:, :3, 3] + np.einsum("nij,nj->ni", H[:, :3, :3], self._end_local)
+        self._P = H[:, :3, 3] + (H[:, :3, :3] @ self._end_local[:, :, None])[:, :, 0]
         return self._P
 
     def _residual_from_data(self) -> np.ndarray:
@@ -227,7 +241,7 @@ class Robot:
         if nl == 0:
             return np.zeros(0)
         P = self._end_points()
-        r = [(P[nl:] - P[:nl]).ravel()]
+        r = [self._diff @ P.ravel()]
         for i in np.flatnonzero(self._is_weld):
             R1 = (self.data.oMi[self._ends1[i].joint] * self._ends1[i].placement).rotation
             R2 = (self.data.oMi[self._ends2[i].joint] * self._ends2[i].placement).rotation
@@ -242,30 +256,32 @@ class Robot:
     def _jacobians_from_data(self, with_dot: bool, v: np.ndarray | None = None, reuse_points: bool = False):
         """Constraint Jacobian (nc x nv) [and its time derivative] from data.J / data.dJ / data.oMi.
 
-        ``reuse_points``: the closing points of the last :meth:`_residual_from_data` are current.
+        For a closing point p on body b, with data.J the WORLD-frame joint Jacobian (linear part at
+        the world origin), J_p = mask_b * (J_lin - [p]x J_ang) and, with p' = J_p v,
+        dJ_p/dt = mask_b * (dJ_lin - [p]x dJ_ang - [p']x J_ang). ``reuse_points``: the closing points
+        of the last :meth:`_residual_from_data` are current.
         """
-        nl = len(self.loops)
         Jw = self.data.J
         Jl, Ja = Jw[:3], Jw[3:]
         P = self._P if reuse_points else self._end_points()
-        Jp = (Jl[None] - _cross_cols(P, Ja)) * self._end_mask[:, None, :]  # (2nl, 3, nv)
-        rows = [(Jp[nl:] - Jp[:nl]).reshape(-1, self.nv)]
-        wi = np.flatnonzero(self._is_weld)
-        if len(wi):
-            Jang = Ja[None] * self._end_mask[:, None, :]
-            rows.append((Jang[nl + wi] - Jang[wi]).reshape(-1, self.nv))
-        Jc = np.vstack(rows)
+        E = len(P)
+        negsk = (P @ _SKEW).reshape(E, 3, 3)
+        Jp = (Jl + negsk @ Ja) * self._end_mask3  # (E, 3, nv)
+        Jc = self._diff @ Jp.reshape(3 * E, self.nv)
+        if self._weld_rows is not None:
+            Jang = Ja * self._end_mask3
+            Jc = np.vstack([Jc, self._weld_rows @ Jang.reshape(3 * E, self.nv)])
         if not with_dot:
             return Jc, None
         dJ = self.data.dJ
-        dJl, dJa = dJ[:3], dJ[3:]
-        Pd = Jp @ v  # (2nl, 3) point velocities
-        dJp = (dJl[None] - _cross_cols(P, dJa) - _cross_cols(Pd, Ja)) * self._end_mask[:, None, :]
-        drows = [(dJp[nl:] - dJp[:nl]).reshape(-1, self.nv)]
-        if len(wi):
-            dJang = dJa[None] * self._end_mask[:, None, :]
-            drows.append((dJang[nl + wi] - dJang[wi]).reshape(-1, self.nv))
-        return Jc, np.vstack(drows)
+        Pd = Jp @ v  # (E, 3) point velocities
+        negskd = (Pd @ _SKEW).reshape(E, 3, 3)
+        dJp = (dJ[:3] + negsk @ dJ[3:] + negskd @ Ja) * self._end_mask3
+        dJc = self._diff @ dJp.reshape(3 * E, self.nv)
+        if self._weld_rows is not None:
+            dJang = dJ[3:] * self._end_mask3
+            dJc = np.vstack([dJc, self._weld_rows @ dJang.reshape(3 * E, self.nv)])
+        return Jc, dJc
 
     def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Constraint Jacobian J_c (nc x nv) with d(residual)/dt = J_c v on the manifold."""
@@ -466,7 +482,6 @@ class Robot:
         Cr = S.T @ (M @ Sd + Cf @ S)
         Gr = S.T @ g
         # task Jacobian
-        pin.updateFramePlacement(m, d, self.task_frame_id)
         Jf = pin.getFrameJacobian(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         dJf = pin.getFrameJacobianTimeVariation(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self.task_type == "position":
@@ -514,6 +529,24 @@ class Robot:
         return 0.5 * float(v @ M @ v), float(pin.computePotentialEnergy(m, d, q))
 
     # ------------------------------------------------------------------------------- projection
+    def _pin_residual_jacobian(self, q: np.ndarray):
+        """Pinocchio's own residual and Jacobian of the loops (LOCAL frame 1): r = -c1Mc2 (translation,
+        and log6 for welds), dr/dt = J v on the manifold. Cheaper than the world-frame pair."""
+        m, d = self.model, self.data
+        cms, cds = self.constraint_models, self.constraint_datas
+        pin.computeJointJacobians(m, d, q)
+        r = np.empty(self.nc)
+        k = 0
+        for i in range(len(cms)):
+            cms[i].calc(m, d, cds[i])
+            if self._is_weld[i]:
+                r[k: k + 6] = -pin.log6(cds[i].c1Mc2).vector
+                k += 6
+            else:
+                r[k: k + 3] = -cds[i].c1Mc2.translation
+                k += 3
+        return r, pin.getConstraintsJacobian(m, d, cms, cds)
+
     def project(self, q: np.ndarray, v: np.ndarray, tol: float = 1e-13, max_iter: int = 4):
         """Project (q, v) onto the constraint manifold: min-norm Newton on q, then v onto ker J_c.
 
@@ -522,24 +555,26 @@ class Robot:
         """
         if self.nc == 0:
             return q, v, 0.0
-        m, d = self.model, self.data
+        m = self.model
         for _ in range(max_iter):
-            pin.computeJointJacobians(m, d, q)
-            r = self._residual_from_data()
+            r, Jc = self._pin_residual_jacobian(q)
             nr = float(np.abs(r).max())
-            Jc = self._jacobians_from_data(False, reuse_points=True)[0]
+            JJt = Jc @ Jc.T
             if nr < tol:
                 break
-            JJt = Jc @ Jc.T
             q = pin.integrate(m, q, -Jc.T @ np.linalg.solve(JJt, r))
             if nr < 1e-8:  # one Newton step brings it to ~nr^2: round-off
                 break
-        else:
-            JJt = Jc @ Jc.T
-        if nr < tol:
-            JJt = Jc @ Jc.T
         v = v - Jc.T @ np.linalg.solve(JJt, Jc @ v)
         return q, v, nr
+
+    def residual_after_dynamics(self) -> float:
+        """Largest loop opening [m] (rotation [rad] for welds) at the q of the last forward_dynamics call."""
+        cds = self.constraint_datas
+        if not len(cds):
+            return 0.0
+        e = np.array([cds[i].contact_placement_error.np for i in range(len(cds))])
+        return float(np.abs(e).max())
 
     def __repr__(self) -> str:
         return f"Robot('{self.name}', nq={self.nq}, nv={self.nv}, na={self.na}, loops={len(self.loops)})"

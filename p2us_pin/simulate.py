@@ -232,7 +232,7 @@ def simulate(
             h = dt
             a1 = accel(t, q, v)
             # constraintDynamics has just run forward kinematics at q: the residual of this step is free
-            RES[k] = float(np.abs(robot._residual_from_data()).max()) if robot.nc else 0.0
+            RES[k] = robot.residual_after_dynamics()
             if RES[k] > residual_tol:
                 failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m"
                 break
