@@ -77,8 +77,10 @@ class Robot:
 
     #: Newton tolerance on the loop residual [m]
     assembly_tol = 1e-13
-    #: condition number of the dependent constraint block / reduced M above which a state is singular
-    singular_cond = 1e8
+    #: condition number (1-norm) of the dependent constraint block / reduced M above which a state
+    #: is reported singular. Over their actuator ranges p2us stays below ~700, stewart below ~60,
+    #: the reduced M of ur5 / panda below ~300 / ~1000.
+    singular_cond = 1e6
 
     def __init__(self, desc: URDFDescription, model: pin.Model | None = None):
         self.desc = desc
@@ -261,6 +263,9 @@ class Robot:
         dJ_p/dt = mask_b * (dJ_lin - [p]x dJ_ang - [p']x J_ang). ``reuse_points``: the closing points
         of the last :meth:`_residual_from_data` are current.
         """
+        if self.nc == 0:
+            z = np.zeros((0, self.nv))
+            return z, (z.copy() if with_dot else None)
         Jw = self.data.J
         Jl, Ja = Jw[:3], Jw[3:]
         P = self._P if reuse_points else self._end_points()
@@ -333,17 +338,18 @@ class Robot:
         ``guess`` selects the assembly mode (default: the home pose). Raises :class:`AssemblyError`.
         """
         qa = np.asarray(qa, float).reshape(self.na)
+        out = np.flatnonzero((qa < self.qa_lower - 1e-12) | (qa > self.qa_upper + 1e-12))
+        if len(out):
+            i = int(out[0])
+            raise AssemblyError(
+                f"cannot assemble: limb '{self.actuated_joints[i]}' is asked for {qa[i]:.6g}, outside its "
+                f"actuator range [{self.qa_lower[i]:g}, {self.qa_upper[i]:g}]"
+            )
         q = (self.q_home if guess is None else np.asarray(guess, float)).copy()
         q[self.idx_qa] = qa
         if not self.loops:
             return q
-        try:
-            return self._newton(q, fixed=self.idx_va, label=f"actuation qa={np.round(qa, 6).tolist()}")
-        except AssemblyError:
-            if guess is not None:
-                raise
-            # retry from a closed-form guess of the dependent coordinates, if there is one
-            raise
+        return self._newton(q, fixed=self.idx_va, label=f"actuation qa={np.round(qa, 6).tolist()}")
 
     def assemble(self, qa: np.ndarray, guess: np.ndarray | None = None) -> np.ndarray:
         """Alias of :meth:`forward_kinematics`: the full configuration closing every loop for qa."""
