@@ -21,7 +21,7 @@ touch-down height), so along the solution the stabilisation terms stay small.  E
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -215,6 +215,13 @@ class MultiDomainCollocation:
                 nl.eq(vm - vm_i)
             else:
                 qm, vm = qm_i, vm_i
+                # the state bounds still hold at the midpoint (as inequality rows, finite bounds only)
+                for x, lb, ub in ((qm, self.qlb, self.qub), (vm, self.vlb, self.vub)):
+                    lb = np.broadcast_to(np.asarray(lb, float), (self.nq,))
+                    ub = np.broadcast_to(np.asarray(ub, float), (self.nq,))
+                    idx = [i for i in range(self.nq) if np.isfinite(lb[i]) or np.isfinite(ub[i])]
+                    if idx:
+                        nl.ineq(ca.vertcat(*[x[i] for i in idx]), lb[idx], ub[idx])
             pm = self._new_point(di, k, True, t0 + (k + 0.5) * h, qm, vm, 4 * h / 6)
             nl.eq(p1.q - p0.q - h / 6 * (p0.v + 4 * pm.v + p1.v))
             nl.eq(p1.v - p0.v - h / 6 * (p0.a + 4 * pm.a + p1.a))
@@ -321,3 +328,49 @@ def local_errors(dyn: PinDynamics, B: np.ndarray, traj: list[dict], domains: lis
             e.append(float(np.max(np.abs(xe - np.concatenate([qk[:, k + 1], vk[:, k + 1]])))))
         errs.append(np.array(e))
     return errs
+
+
+# --- warm starts ------------------------------------------------------------------------------------
+import re as _re  # noqa: E402
+
+_RX_STATE = _re.compile(r"^(q|v)_([a-z]+?)(m?)(\d+)$")
+_RX_POINT = _re.compile(r"^(a|u)_([a-z]+?)([km])(\d+)$")
+_RX_FORCE = _re.compile(r"^f_(.+)_([a-z]+?)([km])(\d+)$")
+
+
+def named_values(col: MultiDomainCollocation, w: np.ndarray) -> dict:
+    out, off = {}, 0
+    for name, n in col.nlp.names:
+        out.setdefault(name, w[off:off + n].copy())
+        off += n
+    return out
+
+
+def warm_start(col: MultiDomainCollocation, src: MultiDomainCollocation, w_src: np.ndarray) -> np.ndarray:
+    """Initial guess for ``col`` from a solution of ``src`` (same model and domains, any method / N):
+    point quantities interpolated in normalised domain time, other variables copied by name."""
+    tr = {d["name"]: d for d in src.trajectory(w_src)}
+    vals = named_values(src, w_src)
+    _, _, w0, _, _ = col.nlp.bounds()
+    Ns = {d.name: d.N for d in col.domains}
+    off = 0
+
+    def interp(dname, mid, k, arr):
+        d = tr[dname]
+        t = d["t"]
+        s = (t - t[0]) / max(t[-1] - t[0], 1e-12)
+        tau = (k + (0.5 if mid else 0.0)) / Ns[dname]
+        return np.array([np.interp(tau, s, arr[i]) for i in range(arr.shape[0])])
+
+    for name, n in col.nlp.names:
+        m1, m2, m3 = _RX_STATE.match(name), _RX_POINT.match(name), _RX_FORCE.match(name)
+        if m1 and m1.group(2) in tr:
+            w0[off:off + n] = interp(m1.group(2), m1.group(3) == "m", int(m1.group(4)), tr[m1.group(2)][m1.group(1)])
+        elif m2 and m2.group(2) in tr:
+            w0[off:off + n] = interp(m2.group(2), m2.group(3) == "m", int(m2.group(4)), tr[m2.group(2)][m2.group(1)])
+        elif m3 and m3.group(2) in tr and m3.group(1) in tr[m3.group(2)]["f"]:
+            w0[off:off + n] = interp(m3.group(2), m3.group(3) == "m", int(m3.group(4)), tr[m3.group(2)]["f"][m3.group(1)])
+        elif name in vals and vals[name].shape[0] == n:
+            w0[off:off + n] = vals[name]
+        off += n
+    return w0

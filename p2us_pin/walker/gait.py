@@ -17,7 +17,7 @@ effort term, optional ``time_weight`` * step time.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
@@ -218,8 +218,6 @@ class WalkerGaitProblem:
             if key in ("q", "v", "a") and tag in names:
                 src = {"q": Q, "v": V, "a": A}[key]
                 w0[off:off + n] = [np.interp(names[tag], tt, src[i]) for i in range(n)]
-            elif key in ("a", "u"):
-                t = names.get(tag.split("_")[-1])
             elif key == "f":
                 w0[off:off + n] = [0.0, mg / 2]
             elif name.startswith("T_"):

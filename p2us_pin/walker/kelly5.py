@@ -8,13 +8,12 @@ Objective: integral of sum u_j^2.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-from .collocation import Domain, MultiDomainCollocation, local_errors
+from .collocation import Domain, MultiDomainCollocation, local_errors, warm_start
 from .model import PinDynamics, kelly5_floating_model, kelly5_model, kelly5_relabel
 from .symbolic import SymbolicModel
 
@@ -105,29 +104,6 @@ class Kelly5Problem:
             off += n
         return w0
 
-    def interp_guess(self, other: "Kelly5Problem", w_other: np.ndarray):
-        """Warm start from another solution (coarse-to-fine): interpolate q, v, a, u in time."""
-        tr = other.col.trajectory(w_other)[0]
-        nl = self.col.nlp
-        _, _, w0, _, _ = nl.bounds()
-        h = self.T / self.N
-        off = 0
-        for name, n in nl.names:
-            key, tag = name.split("_", 1) if "_" in name else (name, "")
-            t = None
-            if tag.startswith("ssm"):
-                t = (int(tag[3:]) + 0.5) * h
-            elif tag.startswith("ss"):
-                t = int(tag[2:]) * h
-            if t is not None and key in ("q", "v", "a", "u"):
-                src = tr[key]
-                w0[off:off + n] = [np.interp(t, tr["t"], src[i]) for i in range(n)]
-            elif name in ("v_plus", "impulse"):
-                w0[off:off + n] = other.col.eval_expr(getattr(other, name.replace("v_plus", "v_plus")), w_other) \
-                    if name == "v_plus" else other.col.eval_expr(other.impulse, w_other)
-            off += n
-        return w0
-
     def solve(self, w0=None):
         res = self.col.solve(self.default_guess() if w0 is None else w0)
         res["method"], res["segments"] = self.method, self.N
@@ -146,13 +122,16 @@ class Kelly5Problem:
 def solve_kelly5(method: str, N: int, multistart: int = 0, seed: int = 0, coarse_N: int | None = None,
                  opts=None):
     """Solve the benchmark; optional coarse-to-fine warm start and seeded multi-start (best kept)."""
+    import time as _t
+    t0 = _t.perf_counter()
     prob = Kelly5Problem(method, N, opts=opts)
+    build_s = _t.perf_counter() - t0
     w0 = None
     if coarse_N:
         cp = Kelly5Problem(method, coarse_N, opts=opts)
         cr = cp.solve()
         if cr["success"]:
-            w0 = prob.interp_guess(cp, cr["w"])
+            w0 = warm_start(prob.col, cp.col, cr["w"])
     best = prob.solve(w0)
     rng = np.random.default_rng(seed)
     base = prob.default_guess() if w0 is None else w0
@@ -160,4 +139,5 @@ def solve_kelly5(method: str, N: int, multistart: int = 0, seed: int = 0, coarse
         r = prob.solve(base + rng.normal(0, 0.1, base.shape) * (np.abs(base) + 0.1))
         if r["success"] and (not best["success"] or r["objective"] < best["objective"]):
             best = r
+    best["build_s"] = build_s
     return prob, best

@@ -99,10 +99,18 @@ def joint_index(model: pin.Model, name: str) -> int:
     return model.joints[jid].idx_v
 
 
+_FID_CACHE: dict = {}
+
+
 def frame_id(model: pin.Model, name: str) -> int:
+    key = (id(model), name)
+    fid = _FID_CACHE.get(key)
+    if fid is not None:
+        return fid
     fid = model.getFrameId(name)
     if fid >= len(model.frames):
         raise ValueError(f"model: no frame named {name!r}")
+    _FID_CACHE[key] = fid
     return fid
 
 
@@ -112,10 +120,18 @@ class PinDynamics:
     def __init__(self, model: pin.Model):
         self.model = model
         self.data = model.createData()
+        self._il = np.tril_indices(model.nv, -1)
+
+    def _sym(self, M):
+        M = M.copy()
+        M[self._il] = M.T[self._il]
+        return M
 
     def mass(self, q):
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return self._sym(pin.crba(self.model, self.data, q))
+
+    def mass_inv(self, q):
+        return self._sym(pin.computeMinverse(self.model, self.data, q))
 
     def nle(self, q, v):
         return pin.nonLinearEffects(self.model, self.data, q, v).copy()

@@ -1,0 +1,323 @@
+"""Configuration parsing, ``optimize_gait`` and the gait outputs (gait.json, trajectory.npz, plots, html)."""
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+
+# --- config helpers ---------------------------------------------------------------------------------
+def load_toml(path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"config: file not found: {path}")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"config: {path} is not valid TOML: {e}") from None
+
+
+def get(cfg: dict, key: str, default=None, kind=None, lo=None, hi=None, choices=None, required=False):
+    """Dotted-key lookup with validation; raises ValueError naming the key."""
+    cur = cfg
+    parts = key.split(".")
+    for p in parts:
+        if not isinstance(cur, dict) or p not in cur:
+            if required:
+                raise ValueError(f"{key}: missing")
+            return default
+        cur = cur[p]
+    val = cur
+    if kind is float:
+        if isinstance(val, bool) or not isinstance(val, (int, float)):
+            raise ValueError(f"{key}: expected a number, got {val!r}")
+        val = float(val)
+    elif kind is int:
+        if isinstance(val, bool) or not isinstance(val, int):
+            raise ValueError(f"{key}: expected an integer, got {val!r}")
+    elif kind is bool:
+        if not isinstance(val, bool):
+            raise ValueError(f"{key}: expected true/false, got {val!r}")
+    elif kind is str:
+        if not isinstance(val, str):
+            raise ValueError(f"{key}: expected a string, got {val!r}")
+    if lo is not None and val < lo:
+        raise ValueError(f"{key}: must be >= {lo}, got {val!r}")
+    if hi is not None and val > hi:
+        raise ValueError(f"{key}: must be <= {hi}, got {val!r}")
+    if choices is not None and val not in choices:
+        raise ValueError(f"{key}: must be one of {list(choices)}, got {val!r}")
+    return val
+
+
+def _int_list(cfg, key, n, default, lo=1):
+    val = get(cfg, key, default)
+    if not isinstance(val, list) or len(val) != n or not all(isinstance(x, int) and not isinstance(x, bool) for x in val):
+        raise ValueError(f"{key}: expected a list of {n} integers, got {val!r}")
+    if any(x < lo for x in val):
+        raise ValueError(f"{key}: every entry must be >= {lo}, got {val!r}")
+    return tuple(val)
+
+
+def _pair_list(cfg, key, n, default):
+    val = get(cfg, key, default)
+    ok = isinstance(val, list) and len(val) == n and all(
+        isinstance(p, list) and len(p) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
+        and 0 < p[0] <= p[1] for p in val)
+    if not ok:
+        raise ValueError(f"{key}: expected {n} pairs [min, max] with 0 < min <= max, got {val!r}")
+    return tuple(tuple(float(x) for x in p) for p in val)
+
+
+def solver_opts(cfg) -> dict:
+    return {"ipopt.tol": get(cfg, "solver.tol", 1e-9, float, lo=1e-14, hi=1e-2),
+            "ipopt.max_iter": get(cfg, "solver.max_iter", 3000, int, lo=1)}
+
+
+# --- optimize_gait ----------------------------------------------------------------------------------
+def optimize_gait(config_path, out: Path | None = None) -> dict:
+    """Solve the gait NLP described by a TOML config; writes outputs to ``out`` when given."""
+    cfg = load_toml(config_path)
+    model = get(cfg, "problem.model", "kelly5", str, choices=("kelly5", "walker"))
+    method = get(cfg, "collocation.method", "hs_separated", str,
+                 choices=("trapezoid", "hs_separated", "hs_compressed"))
+    multistart = get(cfg, "solver.multistart", 0, int, lo=0, hi=50)
+    seed = get(cfg, "solver.seed", 0, int, lo=0)
+    opts = solver_opts(cfg)
+    plots = get(cfg, "output.plots", True, bool)
+    html = get(cfg, "output.animation", False, bool)
+    if model == "kelly5":
+        from .kelly5 import solve_kelly5
+        N = get(cfg, "collocation.segments", 25, int, lo=2, hi=2000)
+        coarse = get(cfg, "solver.coarse_segments", 0, int, lo=0, hi=2000)
+        prob, res = solve_kelly5(method, N, multistart=multistart, seed=seed, coarse_N=coarse or None, opts=opts)
+        tr = prob.analyse(res)
+        summary = {k: res[k] for k in ("objective", "iterations", "wall_s", "method", "segments", "status",
+                                       "max_local_error")}
+        summary.update({"model": "kelly5", "success": res["success"], "build_s": res["build_s"],
+                        "local_errors": [float(x) for x in res["local_errors"]],
+                        "step_length_m": prob.L, "step_time_s": prob.T, "speed_mps": prob.L / prob.T,
+                        "heel_strike_impulse_Ns": res["impulse"],
+                        "peak_torques_Nm": np.max(np.abs(tr[0]["u"]), axis=1).round(4).tolist()})
+        mu = None
+    else:
+        from .gait import GaitSpec, WalkerGaitProblem
+        spec = walker_spec(cfg, method)
+        import time as _t
+        t0 = _t.perf_counter()
+        prob = WalkerGaitProblem(spec, opts)
+        build_s = _t.perf_counter() - t0
+        coarse = get(cfg, "solver.coarse_segments", None)
+        w0 = None
+        total_wall, total_it = 0.0, 0
+        if coarse is not None:
+            from .collocation import warm_start
+            cspec = walker_spec(cfg, method)
+            cspec.N = _int_list(cfg, "solver.coarse_segments", 3, None)
+            cprob = WalkerGaitProblem(cspec, opts)
+            cres = cprob.solve()
+            total_wall += cres["wall_s"]
+            total_it += cres["iterations"]
+            if cres["success"]:
+                w0 = warm_start(prob.col, cprob.col, cres["w"])
+        res = prob.solve(w0)
+        total_wall += res["wall_s"]
+        total_it += res["iterations"]
+        rng = np.random.default_rng(seed)
+        base = prob.nominal_guess() if w0 is None else w0
+        for _ in range(multistart):
+            r = prob.solve(base + rng.normal(0, 0.05, base.shape) * (np.abs(base) + 0.05))
+            total_wall += r["wall_s"]
+            total_it += r["iterations"]
+            if r["success"] and (not res["success"] or r["objective"] < res["objective"]):
+                res = r
+        tr = prob.analyse(res)
+        summary = {k: res[k] for k in ("objective", "iterations", "wall_s", "method", "segments", "status",
+                                       "max_local_error")}
+        summary.update({"model": "walker", "success": res["success"], "total_wall_s": total_wall,
+                        "build_s": build_s,
+                        "total_iterations": total_it, "multistart": multistart})
+        for k in ("max_local_error_per_domain", "step_length_m", "step_time_s", "speed_mps",
+                  "domain_durations_s", "peak_torques_Nm", "friction_cone_margin_N", "min_normal_force_N",
+                  "contact_height_drift_m", "impulses_Ns"):
+            summary[k] = res[k]
+        summary["domains"] = [d.name for d in prob.col.domains]
+        mu = spec.mu
+    summary = _jsonable(summary)
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "gait.json").write_text(json.dumps(summary, indent=2))
+        save_trajectory(out / "trajectory.npz", tr, res["w"], model)
+        if plots:
+            plot_gait(out, tr, model, mu)
+        if html:
+            write_animation(out / "gait.html", tr, model)
+    return summary
+
+
+def walker_spec(cfg, method):
+    from .gait import GaitSpec
+    d = GaitSpec()
+    return GaitSpec(
+        speed=get(cfg, "gait.speed", d.speed, float, lo=0.1, hi=3.0),
+        mu=get(cfg, "gait.mu", d.mu, float, lo=0.05, hi=2.0),
+        clearance=get(cfg, "gait.clearance", d.clearance, float, lo=0.0, hi=0.2),
+        pitch_max_deg=get(cfg, "gait.hat_pitch_max_deg", d.pitch_max_deg, float, lo=0.0, hi=45.0),
+        N=_int_list(cfg, "collocation.segments", 3, list(d.N)),
+        T_bounds=_pair_list(cfg, "collocation.duration_bounds", 3, [list(x) for x in d.T_bounds]),
+        T_guess=tuple(get(cfg, "collocation.duration_guess", list(d.T_guess))),
+        L_bounds=tuple(_pair_list(cfg, "gait.step_length_bounds", 1, [list(d.L_bounds)])[0]),
+        objective=get(cfg, "gait.objective", d.objective, str, choices=("effort", "work")),
+        time_weight=get(cfg, "gait.time_weight", d.time_weight, float, lo=0.0),
+        accel_weight=get(cfg, "gait.accel_weight", d.accel_weight, float, lo=0.0),
+        baumgarte=get(cfg, "collocation.baumgarte", d.baumgarte, float, lo=0.0, hi=1e3),
+        method=method,
+        torque_scale=get(cfg, "gait.torque_scale", d.torque_scale, float, lo=0.01, hi=10.0),
+    )
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
+
+
+def save_trajectory(path, tr, w, model):
+    arrs = {"w": w, "model": np.array(model)}
+    for i, d in enumerate(tr):
+        p = f"d{i}_{d['name']}_"
+        for k in ("t", "q", "v", "a", "u", "mid"):
+            arrs[p + k] = d[k]
+        for fr, f in d["f"].items():
+            arrs[p + "f_" + fr] = f
+    np.savez(path, **arrs)
+
+
+def load_trajectory(path):
+    """Inverse of :func:`save_trajectory`: list of per-domain dicts."""
+    z = np.load(path)
+    doms = {}
+    for key in z.files:
+        if not key.startswith("d"):
+            continue
+        head, rest = key.split("_", 1)
+        i = int(head[1:])
+        name, field = rest.split("_", 1)
+        d = doms.setdefault(i, {"name": name, "f": {}})
+        if field.startswith("f_"):
+            d["f"][field[2:]] = z[key]
+        else:
+            d[field] = z[key]
+    return [doms[i] for i in sorted(doms)]
+
+
+# --- plots ------------------------------------------------------------------------------------------
+def plot_gait(out: Path, tr, model, mu):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .model import kelly5_model, walker_model
+    pm = kelly5_model() if model == "kelly5" else walker_model()
+    names = [pm.names[j] for j in range(1, pm.njoints)]
+    t = np.concatenate([d["t"] for d in tr])
+    q = np.hstack([d["q"] for d in tr])
+    u = np.hstack([d["u"] for d in tr])
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for i, n in enumerate(names):
+        if n.startswith("base_") and n != "base_pitch":
+            continue
+        ax[0].plot(t, np.rad2deg(q[i]), label=n)
+    ax[0].set_ylabel("angle [deg]"); ax[0].legend(fontsize=7, ncol=3); ax[0].grid(alpha=.3)
+    unames = ["knee_st", "hip_st", "hip_sw", "knee_sw"] if model == "kelly5" else \
+        ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"]
+    for i, n in enumerate(unames):
+        ax[1].plot(t, u[i], label=n)
+    ax[1].set_ylabel("torque [N m]"); ax[1].set_xlabel("t [s]"); ax[1].legend(fontsize=7, ncol=3); ax[1].grid(alpha=.3)
+    for d in tr[1:]:
+        for a in ax:
+            a.axvline(d["t"][0], color="k", lw=.5, ls="--")
+    fig.tight_layout(); fig.savefig(out / "joints_torques.png", dpi=110); plt.close(fig)
+    if model != "walker":
+        return
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    cop_t, cop_x = [], []
+    from .model import PinDynamics
+    dyn = PinDynamics(pm)
+    for d in tr:
+        for fr, f in d["f"].items():
+            ax[0].plot(d["t"], f[1], label=f"{fr} f_z ({d['name']})")
+            ax[0].plot(d["t"], np.abs(f[0]), ls=":", label=f"{fr} |f_x|")
+            ax[0].plot(d["t"], mu * f[1], ls="--", lw=.6, color="gray")
+        for j in range(len(d["t"])):
+            dyn.kinematics(d["q"][:, j])
+            fz = sum(f[1, j] for f in d["f"].values())
+            if fz > 1e-6:
+                cop_t.append(d["t"][j])
+                cop_x.append(sum(f[1, j] * dyn.frame_pos(fr)[0] for fr, f in d["f"].items()) / fz)
+    ax[0].set_ylabel("force [N]  (dashed: mu f_z)"); ax[0].legend(fontsize=6, ncol=2); ax[0].grid(alpha=.3)
+    ax[1].plot(cop_t, cop_x, "o-", ms=3)
+    ax[1].set_ylabel("COP x [m]"); ax[1].set_xlabel("t [s]"); ax[1].grid(alpha=.3)
+    fig.tight_layout(); fig.savefig(out / "grf_cop.png", dpi=110); plt.close(fig)
+
+
+def write_animation(path: Path, tr, model):
+    """Self-contained meshcat html of the stick figure (segments as thin boxes between joint frames)."""
+    import meshcat
+    import meshcat.geometry as g
+    import meshcat.transformations as tf
+    from meshcat.animation import Animation
+    from .model import PinDynamics, kelly5_model, walker_model
+    pm = kelly5_model() if model == "kelly5" else walker_model()
+    dyn = PinDynamics(pm)
+    if model == "kelly5":
+        segs = [("ground", "stance_knee"), ("stance_knee", "stance_hip"), ("stance_hip", "torso_top"),
+                ("stance_hip", "swing_knee"), ("swing_knee", "swing_foot")]
+    else:
+        segs = [("hat", "hat_top")]
+        segs = []
+        for s in ("r", "l"):
+            segs += [(f"hip_{s}", f"knee_{s}"), (f"knee_{s}", f"ankle_{s}"), (f"heel_{s}", f"toe_{s}"),
+                     (f"ankle_{s}", f"heel_{s}"), (f"ankle_{s}", f"toe_{s}")]
+    import contextlib
+    import io
+    with contextlib.redirect_stdout(io.StringIO()):
+        vis = meshcat.Visualizer()
+    try:
+        for i, _ in enumerate(segs):
+            vis[f"seg{i}"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=0x3366cc))
+        anim = Animation(default_framerate=50)
+        q = np.hstack([d["q"][:, ~d["mid"]] for d in tr])
+        for fi, qq in enumerate(q.T):
+            dyn.kinematics(qq)
+            with anim.at_frame(vis, fi) as frame:
+                for i, (a, b) in enumerate(segs):
+                    pa = dyn.data.oMf[pm.getFrameId(a)].translation
+                    pb = dyn.data.oMf[pm.getFrameId(b)].translation
+                    d = pb - pa
+                    L = max(np.linalg.norm(d), 1e-6)
+                    ang = np.arctan2(d[0], d[2])
+                    T = tf.translation_matrix((pa + pb) / 2) @ tf.rotation_matrix(ang, [0, 1, 0]) @ \
+                        np.diag([1, 1, L, 1])
+                    frame[f"seg{i}"].set_transform(T)
+        vis.set_animation(anim, play=True, repetitions=float("inf"))
+        Path(path).write_text(vis.static_html())
+    finally:
+        try:
+            vis.window.server_proc.kill()
+            vis.window.server_proc.wait()
+        except Exception:
+            pass
