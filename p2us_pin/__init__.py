@@ -9,3 +9,8 @@ __version__ = "0.1.0"
 from .simulate import JointSpring, Reference, SimulationLog, State, simulate  # noqa: E402
 
 __all__ += ["JointSpring", "Reference", "SimulationLog", "State", "simulate"]
+
+from .results import Results, load_results  # noqa: E402
+from .runner import run  # noqa: E402
+
+__all__ += ["Results", "load_results", "run"]

@@ -1,6 +1,9 @@
 """The ``p2us-pin`` command line. Every command is one call of the Python API.
 
-Exit codes: 0 success, 2 bad input (one-line message on stderr, no traceback), 1 internal failure.
+Commands: ``run [CONFIG] [--out DIR]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``,
+``plan CONFIG``, ``info URDF``, ``optimize-gait CONFIG``.
+Exit codes: 0 success, 2 bad input or a diverged simulation (one-line message on stderr, no
+traceback), 1 internal failure.
 """
 
 from __future__ import annotations
@@ -8,10 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
-from .errors import P2usError
+from .errors import ConfigError, P2usError, SimulationDiverged
 
 
 def _info(args) -> int:
@@ -74,6 +78,143 @@ def robot_summary(robot, samples: int = 200, seed: int = 0) -> dict:
     return out
 
 
+def _config_arg(value: str | None) -> Path:
+    from .config import DEFAULT_CONFIG, bundled_config_path
+
+    if value is None:
+        p = bundled_config_path(DEFAULT_CONFIG)
+        if p is None:
+            raise ConfigError(f"the bundled default config {DEFAULT_CONFIG}.toml is missing from this installation")
+        return p
+    p = Path(value)
+    if not p.exists() and bundled_config_path(value) is not None:
+        return bundled_config_path(value)
+    if not p.is_file():
+        raise ConfigError(f"config file not found: {value}")
+    return p
+
+
+def _run(args) -> int:
+    from .config import read_toml, scenario_kind, validate_config
+    from .runner import execute, run_walker
+
+    path = _config_arg(args.config)
+    raw = read_toml(path)
+    if scenario_kind(raw) == "walker_walk":
+        out = run_walker(path, args.out)
+        print(json.dumps(out, indent=2, default=str))
+        return 0
+    cfg = validate_config(raw, source=path)
+    if not args.quiet:
+        print(f"scenario {cfg.scenario.name}: {len(cfg.controllers)} controller(s), {cfg.simulation.duration:g} s "
+              f"({path})", file=sys.stderr)
+    res = execute(cfg, args.out, write=True, progress=not args.quiet)
+    print(res.table)
+    print(f"\nresults: {res.out}")
+    if res.failures:
+        lab, msg = next(iter(res.failures.items()))
+        msg = msg[len(lab) + 2:] if msg.startswith(f"{lab}: ") else msg
+        raise SimulationDiverged(f"controller '{lab}': {msg} (partial logs saved in {res.out})")
+    return 0
+
+
+def _scene_inputs_from_results(res):
+    """(robot, logs, extras) to redraw a saved run."""
+    from .robot import load_robot
+
+    cfg = res.config
+    robot = load_robot(cfg.get("robot", {}).get("urdf", "p2us"))
+    ref = cfg.get("reference", {})
+    first = next(iter(res.logs.values()), None)
+    extras = {"obstacles": ref.get("obstacles", []), "dims": ref.get("dims", 3),
+              "title": cfg.get("scenario", {}).get("name", ""),
+              "reference": None if first is None or first.x_ref is None else first.x_ref[:, :3]}
+    return robot, res.logs, extras
+
+
+def _export(args) -> int:
+    from .results import load_results
+    from .scene import scene_html
+
+    res = load_results(args.results_dir)
+    robot, logs, extras = _scene_inputs_from_results(res)
+    fps = int(res.config.get("outputs", {}).get("scene_fps", 25)) if args.fps is None else args.fps
+    html = scene_html(robot, logs, extras, fps=fps)
+    out = Path(args.out) if args.out else Path(args.results_dir) / "scene.html"
+    out.write_text(html)
+    print(f"{out} ({len(html) / 1e6:.2f} MB)")
+    return 0
+
+
+def _view(args) -> int:
+    import time
+
+    from .scene import close_visualizer, live_view
+
+    target = Path(args.target)
+    if target.is_dir():
+        from .results import load_results
+
+        robot, logs, extras = _scene_inputs_from_results(load_results(target))
+    else:
+        from .config import load_config
+        from .runner import execute
+
+        cfg = load_config(_config_arg(args.target))
+        res = execute(cfg, None, write=False, progress=not args.quiet)
+        robot, logs, extras = res.robot, res.logs, res.extras
+    vis, url = live_view(robot, logs, extras, open_browser=args.open)
+    print(f"meshcat: {url}", flush=True)
+    try:
+        if args.hold is None:
+            print("press Ctrl-C to stop the viewer", file=sys.stderr, flush=True)
+            while True:
+                time.sleep(1.0)
+        else:
+            time.sleep(max(0.0, args.hold))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        close_visualizer(vis)
+    return 0
+
+
+def _plan(args) -> int:
+    from .config import load_config
+    from .robot import load_robot
+    from .runner import build_trajectory, scene_extras
+
+    cfg = load_config(_config_arg(args.config), check_controllers=False)
+    nominal = load_robot(cfg.robot.urdf)
+    traj, plan = build_trajectory(cfg, nominal, progress=not args.quiet)
+    if plan is None:
+        plan = {"kind": "spline", "points": np.asarray(traj.points).tolist(), "times": np.asarray(traj.times).tolist(),
+                "length": float(traj.length()) if hasattr(traj, "length") else None}
+    print(f"reference  {cfg.reference.kind}, {cfg.reference.duration:g} s")
+    for k in ("cost", "length", "collision", "wall_s"):
+        if plan.get(k) is not None:
+            print(f"{k:<10} {plan[k]:.6g}")
+    print("points     " + json.dumps(np.round(np.asarray(plan["points"]), 5).tolist()))
+    if args.out:
+        from .plots import plot_path
+        from .results import write_json
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "plan.json", plan)
+        plot_path({}, scene_extras(cfg, traj, plan if "cost" in plan else None), out / "path.png")
+        print(f"written    {out / 'plan.json'}, {out / 'path.png'}")
+    return 0
+
+
+def _optimize_gait(args) -> int:
+    from .runner import optimize_gait
+
+    out = optimize_gait(args.config, args.out)
+    print(json.dumps(out, indent=2, default=str))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="p2us-pin", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -82,6 +223,36 @@ def build_parser() -> argparse.ArgumentParser:
     pi.add_argument("--samples", type=int, default=200, help="random actuations for the workspace sample")
     pi.add_argument("--json", action="store_true")
     pi.set_defaults(func=_info)
+
+    pr = sub.add_parser("run", help="run a scenario (default: the bundled P2US maneuver 1, FL vs SM vs ABS)")
+    pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name)")
+    pr.add_argument("--out", default=None, help="results folder (default <outputs.dir>/<scenario>-<timestamp>)")
+    pr.add_argument("--quiet", action="store_true", help="no progress bars")
+    pr.set_defaults(func=_run)
+
+    pv = sub.add_parser("view", help="live meshcat view of a scenario (simulated now) or of a results folder")
+    pv.add_argument("target", help="scenario TOML, bundled name, or results folder")
+    pv.add_argument("--hold", type=float, default=None, help="seconds to keep the viewer (default: until Ctrl-C)")
+    pv.add_argument("--open", action="store_true", help="open the URL in the default browser")
+    pv.add_argument("--quiet", action="store_true")
+    pv.set_defaults(func=_view)
+
+    pe = sub.add_parser("export", help="write scene.html (self-contained animation) from a results folder")
+    pe.add_argument("results_dir")
+    pe.add_argument("--out", default=None, help="HTML file (default RESULTS_DIR/scene.html)")
+    pe.add_argument("--fps", type=int, default=None, help="animation frame rate (default: the run's scene_fps)")
+    pe.set_defaults(func=_export)
+
+    pp_ = sub.add_parser("plan", help="plan the reference trajectory of a scenario only")
+    pp_.add_argument("config")
+    pp_.add_argument("--out", default=None, help="folder for plan.json and path.png")
+    pp_.add_argument("--quiet", action="store_true")
+    pp_.set_defaults(func=_plan)
+
+    pg = sub.add_parser("optimize-gait", help="optimise a walking gait (p2us_pin.walker.optimize_gait)")
+    pg.add_argument("config")
+    pg.add_argument("--out", default=None)
+    pg.set_defaults(func=_optimize_gait)
     return p
 
 
@@ -95,6 +266,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
+        return 1
+    except Exception as exc:  # a bug, not bad input: say so, keep the traceback for the report
+        import traceback
+
+        traceback.print_exc()
+        print(f"internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
 
 

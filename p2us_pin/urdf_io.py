@@ -23,7 +23,6 @@ import os
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -80,14 +79,10 @@ def erd_robots_dir() -> Path:
 
 def bundled_dir() -> Path:
     """Folder of the bundled URDFs: package data when installed, ``urdf/`` in a source checkout."""
-    src = Path(__file__).resolve().parents[1] / "urdf"
-    try:
-        pkg = Path(str(resources.files("p2us_pin.bundled_urdf")))
-        if (pkg / "p2us.urdf").is_file():
-            return pkg
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return src
+    pkg = Path(__file__).resolve().parent / "bundled_urdf"
+    if (pkg / "p2us.urdf").is_file():
+        return pkg
+    return Path(__file__).resolve().parents[1] / "urdf"
 
 
 def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
@@ -233,15 +228,20 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
 
 
 def _check_inertias(path: Path, model: pin.Model, root: ET.Element) -> None:
-    """Every body on a moving joint needs a real inertia (pin silently gives zero mass otherwise)."""
+    """Every moving joint must move some inertia: a joint whose whole subtree is massless makes M
+    singular (Pinocchio silently gives a link without ``<inertial>`` zero mass). Massless
+    intermediate links (e.g. a planar base built from prismatic joints) are fine."""
     child_of = {j.get("name"): j.find("child").get("link") for j in root.findall("joint") if j.find("child") is not None}
+    has = np.array([model.inertias[j].mass > 0.0 or np.trace(model.inertias[j].inertia) > 0.0
+                    for j in range(model.njoints)])
+    sub = has.copy()
+    for j in range(model.njoints - 1, 0, -1):  # children have larger indices than parents
+        if sub[j]:
+            sub[model.parents[j]] = True
     for jid in range(1, model.njoints):
-        if model.joints[jid].nv == 0:
-            continue
-        Y = model.inertias[jid]
-        if Y.mass <= 0.0 and np.trace(Y.inertia) <= 0.0:
+        if model.joints[jid].nv and not sub[jid]:
             link = child_of.get(model.names[jid], "?")
             raise InertiaError(
-                f"{path}: link '{link}' on moving joint '{model.names[jid]}' has no inertia; "
-                "add an <inertial> element with a positive mass (and inertia)"
+                f"{path}: link '{link}' on moving joint '{model.names[jid]}' has no inertia (nor does anything it "
+                "carries); add an <inertial> element with a positive mass (and inertia)"
             )

@@ -4,7 +4,7 @@ import numpy as np
 from p2us_pin.walker.contact_sim import WalkerPlant
 from p2us_pin.walker.gait import ACTUATED, actuation_matrix
 from p2us_pin.walker.model import PinDynamics, joint_index, walker_model
-from p2us_pin.walker.qp_control import WalkerQP
+from controllers.walker_qp import WalkerQP
 
 
 def _standing():
@@ -108,7 +108,7 @@ def test_plant_plastic_landing_and_friction_cone_when_pushed():
 def test_controller_module_does_not_import_pinocchio():
     import ast
     from pathlib import Path
-    import p2us_pin.walker.qp_control as qc
+    import controllers.walker_qp as qc
     tree = ast.parse(Path(qc.__file__).read_text())
     mods = set()
     for node in ast.walk(tree):

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ROOT = Path(__file__).resolve().parents[2]
-URDF_DIR = ROOT / "urdf"
+from ..urdf_io import bundled_dir
+
+URDF_DIR = bundled_dir()
 KELLY5_URDF = URDF_DIR / "kelly5.urdf"
 WALKER_URDF = URDF_DIR / "walker.urdf"
 
@@ -29,10 +30,13 @@ PLANE_ROWS = [0, 2]
 
 
 def load_model(path: str | Path) -> pin.Model:
+    """The Pinocchio model of a walker URDF, read through the project's one URDF entry point."""
+    from ..urdf_io import read_urdf
+
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"urdf: file not found: {path}")
-    return pin.buildModelFromUrdf(str(path))
+    return read_urdf(path).model
 
 
 @lru_cache(maxsize=None)

@@ -1,7 +1,7 @@
 """Closed-loop walking: the optimised gait tracked by the QP controller on the contact plant.
 
 ``run_walk(config, out)`` loads (or solves) the gait, simulates at 1 kHz and returns the metrics dict.
-The controller (:mod:`qp_control`) sees only M, h, Jacobians and contact switches; the plant
+The controller (:mod:`controllers.walker_qp`) sees only M, h, Jacobians and contact switches; the plant
 (:mod:`contact_sim`) resolves its own contact forces.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from .contact_sim import POINTS, WalkerPlant
 from .gait import ACTUATED, actuation_matrix
 from .gait_io import _jsonable, get, load_toml, load_trajectory
 from .model import PinDynamics, joint_index, walker_model, walker_relabel
-from .qp_control import WalkerQP
+from controllers.walker_qp import WalkerQP
 
 U_SWAP = np.array([3, 4, 5, 0, 1, 2])   # relabel of the actuated torques (r <-> l)
 

@@ -1,0 +1,291 @@
+"""3-D scenes with meshcat: any :class:`~p2us_pin.robot.Robot`, any set of simulation logs.
+
+The robot is drawn from its URDF ``<visual>`` elements (``pin.buildGeomFromUrdf``; boxes, cylinders,
+spheres, capsules and meshes), one copy per log, placed side by side along y with a spacing of the
+robot's footprint. Each copy carries its task-frame trace, the reference path and the obstacles. The
+motion of every copy is one track set of a single ``meshcat.animation.Animation`` (played in a loop),
+sampled at ``fps`` frames per second: frame k shows the logged configuration nearest to t = k / fps,
+so the animation lasts floor(T fps) / fps, within one frame of the simulated duration T.
+
+:func:`scene_html` returns meshcat's self-contained static page (three.js and every command inlined,
+no network request); :func:`live_view` keeps the meshcat server running for a browser. Every meshcat
+server subprocess started here is closed (``vis.wait()`` is never called).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+#: trace colours per log (RGB hex), cycled
+PALETTE = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)
+#: URDF cylinders are along z, meshcat/three.js cylinders along y: rotate +90 deg about x
+_CYL_FIX = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], float)
+
+
+@dataclass
+class _Visual:
+    name: str
+    index: int  # index in the GeometryModel
+    joint: int
+    geometry: object  # meshcat geometry
+    material: object
+    fix: np.ndarray  # constant transform appended to the placement (axis conventions)
+
+
+def _rgb(color) -> tuple[int, float]:
+    c = np.clip(np.asarray(color, float).reshape(-1), 0.0, 1.0)
+    if c.size < 3:
+        c = np.array([0.7, 0.7, 0.7, 1.0])
+    r, g, b = (int(round(255 * x)) for x in c[:3])
+    return (r << 16) | (g << 8) | b, float(c[3]) if c.size > 3 else 1.0
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_\-]+", "_", str(name)) or "item"
+
+
+def _import_meshcat():
+    """Import meshcat without its pyzmq DeprecationWarning (zmq.eventloop)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
+        import meshcat.servers.zmqserver  # noqa: F401
+    return meshcat
+
+
+def robot_visuals(robot) -> tuple[pin.GeometryModel, list[_Visual]]:
+    """The robot's URDF visuals as meshcat geometries (unsupported shapes are skipped)."""
+    _import_meshcat()
+    import meshcat.geometry as mg
+
+    # package://NAME/... resolves against a folder that contains NAME: offer each package dir's parents too
+    dirs: list[str] = []
+    for d in list(robot.desc.package_dirs) + [str(robot.desc.path.parent)]:
+        for p in (Path(d), Path(d).parent, Path(d).parent.parent):
+            if str(p) not in dirs:
+                dirs.append(str(p))
+    gm = pin.buildGeomFromUrdf(robot.model, str(robot.desc.path), pin.GeometryType.VISUAL, package_dirs=dirs)
+    out: list[_Visual] = []
+    for i, go in enumerate(gm.geometryObjects):
+        geom = go.geometry
+        kind = type(geom).__name__
+        color, opacity = _rgb(go.meshColor)
+        mat = mg.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1.0)
+        fix = np.eye(4)
+        scale = np.asarray(go.meshScale, float)
+        if kind == "Box":
+            shape = mg.Box((2.0 * np.asarray(geom.halfSide)).tolist())
+        elif kind == "Cylinder":
+            shape = mg.Cylinder(2.0 * geom.halfLength, geom.radius)
+            fix = _CYL_FIX
+        elif kind == "Sphere":
+            shape = mg.Sphere(geom.radius)
+        elif kind == "Capsule":  # drawn as a cylinder of the same length plus radius
+            shape = mg.Cylinder(2.0 * geom.halfLength + 2.0 * geom.radius, geom.radius)
+            fix = _CYL_FIX
+        elif go.meshPath and str(go.meshPath).lower().endswith((".stl", ".obj", ".dae")):
+            p = str(go.meshPath)
+            loader = {".stl": mg.StlMeshGeometry, ".obj": mg.ObjMeshGeometry, ".dae": mg.DaeMeshGeometry}[p[-4:].lower()]
+            try:
+                shape = loader.from_file(p)
+            except OSError:
+                continue
+            fix = np.diag([*scale, 1.0])
+        else:
+            continue
+        out.append(_Visual(f"{i:03d}_{_safe(go.name)}", i, int(go.parentJoint), shape, mat, fix))
+    return gm, out
+
+
+def _placements(robot, gm: pin.GeometryModel, q: np.ndarray, cache: dict | None = None) -> list[np.ndarray]:
+    """World placements (4x4) of every geometry at configuration q."""
+    cache = {} if cache is None else cache
+    if "data" not in cache:
+        cache["data"], cache["gd"] = robot.model.createData(), gm.createData()
+    data, gd = cache["data"], cache["gd"]
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, gm, gd)
+    return [gd.oMg[i].homogeneous for i in range(len(gm.geometryObjects))]
+
+
+def footprint(robot, gm: pin.GeometryModel, q=None) -> float:
+    """Horizontal extent (m) of the visual placements at ``q`` (default home), at least 0.2 m."""
+    q = robot.q_home if q is None else q
+    P = np.array([T[:3, 3] for T in _placements(robot, gm, q)]).reshape(-1, 3)
+    if len(P) == 0:
+        return 0.5
+    ext = np.ptp(P[:, :2], axis=0).max() + 0.1
+    return float(max(1.25 * ext + 0.05, 0.2))
+
+
+def _nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    idx = np.searchsorted(t, times - 1e-12)
+    idx = np.clip(idx, 0, len(t) - 1)
+    prev = np.clip(idx - 1, 0, len(t) - 1)
+    better = np.abs(t[prev] - times) < np.abs(t[idx] - times)
+    return np.where(better, prev, idx)
+
+
+def frame_times(duration: float, fps: int) -> np.ndarray:
+    """Frame times k / fps, k = 0 .. floor(duration fps)."""
+    n = int(np.floor(duration * fps + 1e-9))
+    return np.arange(n + 1) / float(fps)
+
+
+def _line(points: np.ndarray, color: int, width: float = 2.0):
+    import meshcat.geometry as mg
+
+    P = np.asarray(points, float).reshape(-1, 3)
+    P = P[np.all(np.isfinite(P), axis=1)]
+    return mg.Line(mg.PointsGeometry(P.T.astype(np.float32)), mg.LineBasicMaterial(color=color, linewidth=width))
+
+
+def _extras(extras) -> dict:
+    e = dict(extras or {})
+    e.setdefault("reference", None)
+    e.setdefault("obstacles", [])
+    e.setdefault("dims", 3)
+    return e
+
+
+def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, spacing: float | None = None):
+    """Draw robots, traces, reference and obstacles under ``vis`` and return the Animation.
+
+    ``logs``: ``{label: SimulationLog}`` (any robot and controller; a shorter, diverged log holds its
+    last pose). ``extras``: ``reference`` ((n, 3) task-space path), ``obstacles`` (list of
+    ``{"center": [x, y, z], "radius": r}``), ``dims`` (2: vertical discs at the obstacle height;
+    3: spheres).
+    """
+    import meshcat.geometry as mg
+    import meshcat.transformations as mt
+    from meshcat.animation import Animation
+
+    ex = _extras(extras)
+    gm, visuals = robot_visuals(robot)
+    spacing = spacing or footprint(robot, gm)
+    labels = list(logs) or [robot.name]
+    n = len(labels)
+    T_end = max((float(lg.t[-1]) for lg in logs.values() if len(lg.t)), default=0.0)
+    times = frame_times(T_end, fps)
+    anim = Animation(default_framerate=fps)
+    cache: dict = {}
+    root = vis["p2us"]
+    root.delete()
+    for k, label in enumerate(labels):
+        offset = np.array([0.0, (k - (n - 1) / 2.0) * spacing, 0.0])
+        grp = root[_safe(label)]
+        grp.set_transform(mt.translation_matrix(offset))
+        color = PALETTE[k % len(PALETTE)]
+        log = logs.get(label)
+        # ---- robot geometry
+        q_first = log.q[0] if log is not None and len(log.q) else robot.q_home
+        P0 = _placements(robot, gm, q_first)
+        for vi in visuals:
+            node = grp["robot"][vi.name]
+            node.set_object(vi.geometry, vi.material)
+            node.set_transform(P0[vi.index] @ vi.fix)
+        # ---- reference path, obstacles, trace
+        if ex["reference"] is not None and len(ex["reference"]):
+            grp["reference"].set_object(_line(ex["reference"], 0x222222, 1.5))
+        for j, ob in enumerate(ex["obstacles"]):
+            c, r = np.asarray(ob["center"], float), float(ob["radius"])
+            omat = mg.MeshLambertMaterial(color=0xCC3333, opacity=0.45, transparent=True)
+            if int(ex["dims"]) == 2:
+                grp["obstacles"][f"o{j}"].set_object(mg.Cylinder(0.004, r), omat)
+                grp["obstacles"][f"o{j}"].set_transform(mt.translation_matrix(c) @ _CYL_FIX)
+            else:
+                grp["obstacles"][f"o{j}"].set_object(mg.Sphere(r), omat)
+                grp["obstacles"][f"o{j}"].set_transform(mt.translation_matrix(c))
+        if log is not None and len(log.t) > 1:
+            step = max(1, len(log.t) // 1500)
+            grp["trace"].set_object(_line(np.asarray(log.x)[::step, :3], color, 3.0))
+            # ---- animation: moving bodies only (visuals on joint 0 are fixed to the world)
+            idx = _nearest(np.asarray(log.t, float), times)
+            moving = [vi for vi in visuals if vi.joint != 0]
+            for f, i in enumerate(idx):
+                Ps = _placements(robot, gm, log.q[i], cache)
+                with anim.at_frame(grp["robot"], f) as frame:
+                    for vi in moving:
+                        frame[vi.name].set_transform(Ps[vi.index] @ vi.fix)
+    _camera(vis, spacing, n, robot, gm)
+    return anim
+
+
+def _camera(vis, spacing: float, n: int, robot, gm) -> None:
+    """A three-quarter view, from +x and above, framing every copy (the camera's ``rotated`` frame
+    is three.js's y-up frame: (x, y, z)_three = (x, z, -y)_world)."""
+    P = np.array([T[:3, 3] for T in _placements(robot, gm, robot.q_home)]).reshape(-1, 3)
+    if len(P) == 0:
+        P = np.zeros((1, 3))
+    c = 0.5 * (P.min(axis=0) + P.max(axis=0))
+    size = float(np.ptp(P, axis=0).max()) + 0.1
+    width = (n - 1) * spacing + size
+    d = 0.6 * width + 0.3
+    vis["/Cameras/default"].set_transform(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, c[2]], [0, 0, 0, 1.0]]))
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.8 * d, 0.45 * d, 0.25 * d])
+    vis["/Axes"].set_property("visible", False)
+    vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
+    vis["/Background"].set_property("bottom_color", [0.85, 0.86, 0.88])
+
+
+def _visualizer():
+    """A new meshcat Visualizer (starts its server subprocess; its banner is not printed)."""
+    meshcat = _import_meshcat()
+    with contextlib.redirect_stdout(None):
+        return meshcat.Visualizer()
+
+
+@contextlib.contextmanager
+def meshcat_server():
+    """A meshcat Visualizer whose server subprocess is closed on exit."""
+    vis = _visualizer()
+    try:
+        yield vis
+    finally:
+        close_visualizer(vis)
+
+
+def close_visualizer(vis) -> None:
+    """Stop the meshcat server subprocess behind ``vis`` (if it started one) and its socket."""
+    w = vis.window
+    with contextlib.suppress(Exception):
+        w.zmq_socket.close(linger=0)
+    proc = getattr(w, "server_proc", None)
+    if proc is not None and proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except Exception:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+def scene_html(robot, logs: dict, extras: dict | None = None, fps: int = 25) -> str:
+    """Self-contained HTML page (meshcat static export) of ``logs`` animated on ``robot``, looping."""
+    with meshcat_server() as vis:
+        anim = populate(vis, robot, logs, extras, fps=fps)
+        vis.set_animation(anim, play=True, repetitions=float("inf"))
+        return vis.static_html()
+
+
+def live_view(robot, logs: dict, extras: dict | None = None, fps: int = 25, open_browser: bool = False):
+    """Start a meshcat server showing the scene; returns ``(vis, url)``. The caller closes it with
+    :func:`close_visualizer` (the CLI does on Ctrl-C or after ``--hold`` seconds)."""
+    vis = _visualizer()
+    try:
+        anim = populate(vis, robot, logs, extras, fps=fps)
+        vis.set_animation(anim, play=True, repetitions=float("inf"))
+        if open_browser:
+            vis.open()
+    except BaseException:
+        close_visualizer(vis)
+        raise
+    return vis, vis.url()
