@@ -6,5 +6,6 @@ that p2us_pin computes from the controller's own nominal model at the measured s
 """
 
 from .base import Controller
+from .registry import CONTROLLERS, make_controller
 
-__all__ = ["Controller"]
+__all__ = ["CONTROLLERS", "Controller", "make_controller"]

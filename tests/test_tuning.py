@@ -1,0 +1,49 @@
+"""Gain tuning by Harmony Search on eq. 52 (short closed-loop runs)."""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.registry import make_controller
+from p2us_pin.study import build_scenario, run_comparison
+from p2us_pin.tuning import PENALTY, tune_gains, tuning_objective
+
+CFG = Path(__file__).resolve().parents[1] / "configs" / "p2us_maneuver1.toml"
+
+
+@pytest.fixture(scope="module")
+def sc():
+    with open(CFG, "rb") as f:
+        return build_scenario(tomllib.load(f), duration=0.3)
+
+
+def test_tune_fl_gains_seeded_and_consistent(sc):
+    w = 1e-6  # weight of mean|dF/dt| [s^2 m/N]: at this weight ITAE dominates the 0.3 s cost
+    kw = dict(sim={**sc.sim, "duration": 0.3}, hsa={"hms": 4, "iterations": 4}, seed=2, du_weight=w)
+    bounds = {"kp": (50.0, 2000.0), "kd": (2.0, 80.0)}
+    r1 = tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, **kw)
+    assert r1.evaluations == 8 and r1.seed == 2 and r1.itae > 0
+    assert 50 <= r1.gains["kp"] <= 2000 and 2 <= r1.gains["kd"] <= 80
+    assert np.all(np.diff(r1.history) <= 0)
+    # the reported objective is the one of a fresh run with the returned gains
+    (_, m), = run_comparison(sc.plant, sc.nominal, {"FL": make_controller("FL", r1.gains, 3)}, sc.reference,
+                             sc.disturbance, kw["sim"]).values()
+    assert r1.objective == pytest.approx(tuning_objective(m, w), rel=1e-12)
+    # physics: under 2-4 N disturbances a stiffer FL tracks better than the paper's soft FL gains (kp 127, kd 5)
+    (_, mp), = run_comparison(sc.plant, sc.nominal, {"FL": make_controller("FL", {}, 3)}, sc.reference,
+                              sc.disturbance, kw["sim"]).values()
+    assert r1.objective < tuning_objective(mp, w)
+    r2 = tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, **kw)
+    assert r2.gains == r1.gains
+
+
+def test_invalid_abs_gains_are_penalised_not_raised(sc):
+    r = tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"b": (0.001, 0.04)},
+                   fixed={"eps": 2.0, "lam": 2.0}, sim={**sc.sim, "duration": 0.05}, hsa={"hms": 2, "iterations": 1})
+    assert r.objective == PENALTY  # b (eps + lam) - 0.25 < 0 everywhere in the box
+    with pytest.raises(ValueError, match="unknown gain"):
+        tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"kp": (1, 2)}, fixed={"kq": 1.0})
+    with pytest.raises(ValueError, match="at least one gain"):
+        tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {})
