@@ -25,31 +25,45 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .errors import AssemblyError, SingularityError, UnreachableError
 from .urdf_io import LoopSpec, URDFDescription, read_urdf
 
 
-@dataclass
 class ReducedTerms:
     """Dynamics terms in actuated coordinates at one state (SI units).
 
     ``M`` (na x na), ``C`` (na x na, ``C @ va`` = Coriolis/centrifugal force), ``G`` (na,),
     ``J`` task Jacobian (``xd = J va``), ``Jdot`` its time derivative, ``S`` (nv x na) with
-    ``v = S va`` and ``Sdot``.
+    ``v = S va`` and ``Sdot``. ``J`` and ``Jdot`` are formed on first access (controllers working
+    in actuator space never pay for them).
     """
 
-    M: np.ndarray
-    C: np.ndarray
-    G: np.ndarray
-    J: np.ndarray
-    Jdot: np.ndarray
-    S: np.ndarray
-    Sdot: np.ndarray
+    __slots__ = ("M", "C", "G", "S", "Sdot", "_J", "_Jdot", "_Jf", "_dJf")
+
+    def __init__(self, M, C, G, J, Jdot, S, Sdot, Jf=None, dJf=None):
+        self.M, self.C, self.G, self.S, self.Sdot = M, C, G, S, Sdot
+        self._J, self._Jdot, self._Jf, self._dJf = J, Jdot, Jf, dJf
+
+    @property
+    def J(self) -> np.ndarray:
+        if self._J is None:
+            self._J = self._Jf @ self.S
+        return self._J
+
+    @property
+    def Jdot(self) -> np.ndarray:
+        if self._Jdot is None:
+            self._Jdot = self._dJf @ self.S + self._Jf @ self.Sdot
+        return self._Jdot
 
     @property
     def na(self) -> int:
         return self.M.shape[0]
+
+    def __repr__(self) -> str:
+        return f"ReducedTerms(na={self.na}, M={self.M.tolist()}, G={self.G.tolist()})"
 
 
 @dataclass
@@ -140,6 +154,9 @@ class Robot:
             cds.append(cm.createData())
         # Pinocchio's own vectors: passing Python lists costs ~30 us of conversion per call
         self.constraint_models, self.constraint_datas = cms, cds
+        self._S0 = np.zeros((self.nv, self.na))
+        self._S0[self.idx_va] = np.eye(self.na)
+        self._Sd0 = np.zeros((self.nv, self.na))
         self._ujoints = sorted(set(int(j) for j in self._end_joint))
         self._end_u = np.array([self._ujoints.index(int(j)) for j in self._end_joint], dtype=int)
         if len(self.constraint_models):
@@ -463,14 +480,15 @@ class Robot:
         m, d = self.model, self.data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
         Jc, dJc = self._jacobians_from_data(True, v)
-        S = np.zeros((self.nv, self.na))
-        S[self.idx_va] = np.eye(self.na)
-        Sd = np.zeros_like(S)
+        S = self._S0.copy()
+        Sd = self._Sd0.copy()
         if self.nc:
             Jd = Jc[:, self.idx_vd]
             if Jd.shape[0] == Jd.shape[1]:
-                Jdi = np.linalg.inv(Jd)
-                if check and not (_cond1(Jd, Jdi) < self.singular_cond):
+                # LAPACK directly: half the cost of np.linalg.inv on these small matrices
+                lu, piv, info = lapack.dgetrf(Jd)
+                Jdi, info2 = lapack.dgetri(lu, piv)[:2] if info == 0 else (None, 1)
+                if info or info2 or (check and not (_cond1(Jd, Jdi) < self.singular_cond)):
                     raise SingularityError(self._rank_message(Jd))
             else:
                 Jdi = np.linalg.pinv(Jd)
@@ -482,19 +500,21 @@ class Robot:
         g = pin.computeGeneralizedGravity(m, d, q)
         Mr = S.T @ M @ S
         if check:
-            c = _cond1(Mr, np.linalg.inv(Mr))
+            ev = lapack.dsyevd(Mr, compute_v=0)[0]  # ascending eigenvalues of the symmetric M_r
+            c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
             if not c < self.singular_cond:
-                raise SingularityError(f"singular configuration: the reduced mass matrix is ill-conditioned (condition number {c:.3g})")
+                raise SingularityError(
+                    f"singular configuration: the reduced mass matrix is ill-conditioned (condition number {c:.3g})"
+                )
         Cr = S.T @ (M @ Sd + Cf @ S)
         Gr = S.T @ g
         # task Jacobian
         Jf = pin.getFrameJacobian(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         dJf = pin.getFrameJacobianTimeVariation(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self.task_type == "position":
-            Jt = Jf[:3] @ S
-            Jtd = dJf[:3] @ S + Jf[:3] @ Sd
+            return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3])
         else:
-            rpy = pin.rpy.matrixToRpy(d.oMf[self.task_frame_id].rotation)
+            rpy = pin.rpy.matrixToRpy((d.oMi[self._task_joint] * self._task_local).rotation)
             E = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL_WORLD_ALIGNED)
             Ei = np.linalg.inv(E)
             Jw = Jf[3:] @ S
@@ -562,17 +582,22 @@ class Robot:
         if self.nc == 0:
             return q, v, 0.0
         m = self.model
-        for _ in range(max_iter):
+        for it in range(max_iter):
             r, Jc = self._pin_residual_jacobian(q)
             nr = float(np.abs(r).max())
-            JJt = Jc @ Jc.T
+            # one Cholesky of J J^T serves the Newton step on q and the projection of v
+            c, info = lapack.dpotrf(Jc @ Jc.T)
+            if info:
+                raise SingularityError(self._rank_message(Jc[:, self.idx_vd]))
             if nr < tol:
-                break
-            q = pin.integrate(m, q, -Jc.T @ np.linalg.solve(JJt, r))
-            if nr < 1e-8:  # one Newton step brings it to ~nr^2: round-off
-                break
-        v = v - Jc.T @ np.linalg.solve(JJt, Jc @ v)
-        return q, v, nr
+                x = lapack.dpotrs(c, Jc @ v)[0]
+                return q, v - Jc.T @ x, nr
+            x = lapack.dpotrs(c, np.stack([r, Jc @ v], axis=1))[0]
+            q = pin.integrate(m, q, -Jc.T @ x[:, 0])
+            if nr < 1e-8 or it == max_iter - 1:
+                # one Newton step brings it to ~nr^2 (round-off); v onto ker J_c of this linearisation
+                return q, v - Jc.T @ x[:, 1], nr
+        return q, v, nr  # pragma: no cover
 
     def residual_after_dynamics(self) -> float:
         """Largest loop opening [m] (rotation [rad] for welds) at the q of the last forward_dynamics call."""

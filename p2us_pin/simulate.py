@@ -73,7 +73,9 @@ class SimulationLog:
     va: np.ndarray
     tau: np.ndarray  # actuator efforts applied from t[i] to t[i+1]
     disturbance: np.ndarray
-    residual: np.ndarray
+    residual: np.ndarray  # loop-closure residual [m]: exact at t = 0 and at the end; in between the
+    # residual of each RK4 result before its projection onto the loops (an upper bound: the projected
+    # state is one Newton step closer, ~residual^2)
     x: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     kinetic: np.ndarray = field(default_factory=lambda: np.zeros(0))
     potential: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -104,10 +106,21 @@ class SimulationLog:
 
 
 def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
+    """Task position and energies of every logged state (off the hot path)."""
     n = len(log.t)
-    log.x = np.array([robot.task_position(log.q[i]) for i in range(n)]).reshape(n, robot.nx)
-    e = np.array([robot.energy(log.q[i], log.v[i]) for i in range(n)]).reshape(n, 2)
-    log.kinetic, log.potential = e[:, 0], e[:, 1]
+    m, d = robot.model, robot.data
+    X = np.empty((n, robot.nx))
+    K = np.empty(n)
+    U = np.empty(n)
+    tj, tl = robot._task_joint, robot._task_local
+    for i in range(n):
+        K[i] = pin.computeKineticEnergy(m, d, log.q[i], log.v[i])  # also places every joint
+        Mt = d.oMi[tj] * tl
+        X[i, :3] = Mt.translation
+        if robot.nx == 6:
+            X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
+        U[i] = pin.computePotentialEnergy(m, d, log.q[i])
+    log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
 
@@ -171,14 +184,24 @@ def simulate(
     XR = np.full((n + 1, robot.nx), np.nan) if reference is not None else None
     QR = np.full((n + 1, robot.na), np.nan) if reference is not None else None
     tau_a = np.zeros(robot.na)
+    tau_full = np.zeros(robot.nv)  # generalized force buffer (actuated rows only are written)
+    cms, cds, prox = robot.constraint_models, robot.constraint_datas, robot.prox
+    has_loops = len(cms) > 0
 
-    def accel(tt, qq, vv):
-        f = tau_a.copy()
+    def accel(tt, qq, vv, dist=None):
+        """Plant acceleration (nv,) with the held efforts, disturbance and springs at one RK4 stage."""
+        f = tau_a
         if disturbance is not None:
-            f = f + disturbance(tt, qq[iq], vv[ia])
+            f = f + (disturbance(tt, qq[iq], vv[ia]) if dist is None else dist)
         if spring is not None:
             f = f + spring.force(qq[iq])
-        return robot.forward_dynamics(qq, vv, f)
+        tau_full[ia] = f
+        if has_loops:
+            return pin.constraintDynamics(m, robot.data, qq, vv, tau_full, cms, cds, prox)
+        return pin.aba(m, robot.data, qq, vv, tau_full)
+
+    def diverged(t, why):
+        return f"simulation diverged at t = {t:.4f} s: {why}"
 
     bar = None
     if progress:
@@ -188,19 +211,21 @@ def simulate(
     t0 = time.perf_counter()
     last = 0
     failure = None
-    res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+    res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0  # exact at t = 0
+    h = dt
     for k in range(n + 1):
         t = T[k]
         Q[k], V[k] = q, v
         last = k
-        # ---- checks
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            failure = f"simulation diverged at t = {t:.4f} s: NaN in the state"
+        qa, va = q[iq], v[ia]
+        # ---- checks (a NaN or inf anywhere makes the sum non-finite)
+        if not np.isfinite(q.sum() + v.sum()):
+            failure = diverged(t, "NaN in the state")
             break
-        if has_limits and (np.any(q[iq] < lo) or np.any(q[iq] > hi)):
-            j = int(np.argmax(np.maximum(lo - q[iq], q[iq] - hi)))
-            failure = (f"simulation diverged at t = {t:.4f} s: actuated joint '{robot.actuated_joints[j]}' left its "
-                       f"range [{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {q[iq][j]:.4g})")
+        if has_limits and ((qa < lo).any() or (qa > hi).any()):
+            j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
+            failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
+                                  f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
             break
         # ---- control (zero-order hold)
         ref = reference(t) if reference is not None else None
@@ -209,51 +234,49 @@ def simulate(
             if ref.x is not None:
                 XR[k] = ref.x
         if controller is not None and k % ctrl_every == 0:
-            state = State(t, q, v, q[iq].copy(), v[ia].copy())
+            state = State(t, q, v, qa.copy(), va.copy())
             try:
                 terms = nominal.reduced_terms(q, v)
             except Exception as exc:  # singular state: stop, keep the log
                 failure = f"simulation stopped at t = {t:.4f} s: {exc}"
                 break
             tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-            if not np.all(np.isfinite(tau_a)):
-                failure = f"simulation diverged at t = {t:.4f} s: the controller returned a non-finite effort"
+            if not np.isfinite(tau_a.sum()):
+                failure = diverged(t, "the controller returned a non-finite effort")
                 break
         TAU[k] = tau_a
+        d1 = None
         if disturbance is not None:
-            DIST[k] = disturbance(t, q[iq], v[ia])
+            d1 = DIST[k] = disturbance(t, qa, va)
         if k == n:
             RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
             if RES[k] > residual_tol:
-                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m"
+                failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
             break
         # ---- integrate one step
         if integrator == "rk4":
-            h = dt
-            a1 = accel(t, q, v)
-            # constraintDynamics has just run forward kinematics at q: the residual of this step is free
-            RES[k] = robot.residual_after_dynamics()
-            if RES[k] > residual_tol:
-                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m"
+            RES[k] = res
+            if res > residual_tol:
+                failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                 break
-            q2 = pin.integrate(m, q, 0.5 * h * v)
+            a1 = accel(t, q, v, d1)
             v2 = v + 0.5 * h * a1
-            a2 = accel(t + 0.5 * h, q2, v2)
-            q3 = pin.integrate(m, q, 0.5 * h * v2)
+            a2 = accel(t + 0.5 * h, pin.integrate(m, q, 0.5 * h * v), v2)
             v3 = v + 0.5 * h * a2
-            a3 = accel(t + 0.5 * h, q3, v3)
-            q4 = pin.integrate(m, q, h * v3)
+            a3 = accel(t + 0.5 * h, pin.integrate(m, q, 0.5 * h * v2), v3)
             v4 = v + h * a3
-            a4 = accel(t + h, q4, v4)
-            q = pin.integrate(m, q, h / 6.0 * (v + 2 * v2 + 2 * v3 + v4))
-            v = v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-            q, v, _ = robot.project(q, v)
+            a4 = accel(t + h, pin.integrate(m, q, h * v3), v4)
+            q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+            v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+            # res: residual of the RK4 result before its projection, an upper bound of the projected
+            # state's residual (one Newton step from res leaves ~res^2)
+            q, v, res = robot.project(q, v)
         else:
             RES[k] = res
             if res > residual_tol:
-                failure = f"simulation diverged at t = {t:.4f} s: loop-closure residual {res:.3g} m exceeds {residual_tol:g} m"
+                failure = diverged(t, f"loop-closure residual {res:.3g} m exceeds {residual_tol:g} m")
                 break
-            a = accel(t, q, v)
+            a = accel(t, q, v, d1)
             v = v + dt * a
             q = pin.integrate(m, q, dt * v)
             res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
