@@ -39,8 +39,8 @@ class SingularityError(P2usError):
     """The configuration is singular (constraint Jacobian rank loss or ill-conditioned reduced M)."""
 
 
-class ConfigError(P2usError):
-    """A scenario configuration key or value is invalid."""
+class ConfigError(P2usError, ValueError):
+    """A scenario configuration key or value is invalid (also a ValueError)."""
 
 
 class SimulationDiverged(P2usError):

@@ -1,7 +1,8 @@
 """Closed-loop simulation on the constraint manifold.
 
-Integrator (default ``"rk4"``): classical 4th-order Runge-Kutta on the full state (q, v) with
-accelerations from ``pin.constraintDynamics`` (no Baumgarte term), each step followed by a projection
+Integrator (default ``"rk4"``): 4th-order Runge-Kutta on the full state (q, v) in the Munthe-Kaas
+form (stages in the local chart q_k (+) xi, xi' = dIntegrate^-1 v, so free-flying bodies keep 4th
+order), accelerations from ``pin.constraintDynamics`` (no Baumgarte term), each step followed by a projection
 of q (min-norm Newton on the loop residual) and of v (onto ker J_c). The projection removes the
 O(dt^5) drift of each step, so the loop residual stays at round-off and the energy error is the
 RK4 truncation error. ``"semi_implicit"`` (Euler with Baumgarte stabilisation, no projection) is
@@ -20,6 +21,7 @@ from typing import Callable
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .errors import SimulationDiverged
 from .robot import Robot
@@ -200,6 +202,20 @@ def simulate(
             return pin.constraintDynamics(m, robot.data, qq, vv, tau_full, cms, cds, prox)
         return pin.aba(m, robot.data, qq, vv, tau_full)
 
+    # velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
+    # spherical, planar, continuous); on every other joint the chart rate is the velocity itself
+    lie_blocks = [(jm.idx_v, jm.idx_v + jm.nv) for jm in m.joints[1:] if jm.nq != jm.nv]
+
+    def chart_rate(q0, xi, vel):
+        """xi' with d/dt (q0 (+) xi) = vel: solve dIntegrate(q0, xi) xi' = vel on the Lie-group blocks."""
+        if not lie_blocks:
+            return vel
+        D = pin.dIntegrate(m, q0, xi, pin.ArgumentPosition.ARG1)
+        out = vel.copy()
+        for a, b in lie_blocks:
+            out[a:b] = lapack.dgesv(D[a:b, a:b], vel[a:b])[2]
+        return out
+
     def diverged(t, why):
         return f"simulation diverged at t = {t:.4f} s: {why}"
 
@@ -260,13 +276,21 @@ def simulate(
                 failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                 break
             a1 = accel(t, q, v, d1)
+            # Runge-Kutta-Munthe-Kaas: stages in the local chart q = q_k (+) xi, with
+            # xi' = dIntegrate(q_k, xi)^-1 v, so the scheme stays 4th order on Lie-group joints
             v2 = v + 0.5 * h * a1
-            a2 = accel(t + 0.5 * h, pin.integrate(m, q, 0.5 * h * v), v2)
+            xi2 = 0.5 * h * v
+            a2 = accel(t + 0.5 * h, pin.integrate(m, q, xi2), v2)
+            k2 = chart_rate(q, xi2, v2)
             v3 = v + 0.5 * h * a2
-            a3 = accel(t + 0.5 * h, pin.integrate(m, q, 0.5 * h * v2), v3)
+            xi3 = 0.5 * h * k2
+            a3 = accel(t + 0.5 * h, pin.integrate(m, q, xi3), v3)
+            k3 = chart_rate(q, xi3, v3)
             v4 = v + h * a3
-            a4 = accel(t + h, pin.integrate(m, q, h * v3), v4)
-            q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (v2 + v3) + v4))
+            xi4 = h * k3
+            a4 = accel(t + h, pin.integrate(m, q, xi4), v4)
+            k4 = chart_rate(q, xi4, v4)
+            q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (k2 + k3) + k4))
             v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
             # res: residual of the RK4 result before its projection, an upper bound of the projected
             # state's residual (one Newton step from res leaves ~res^2)
