@@ -153,6 +153,8 @@ def _extras(extras) -> dict:
     e.setdefault("reference", None)
     e.setdefault("obstacles", [])
     e.setdefault("dims", 3)
+    e.setdefault("ground", None)
+    e.setdefault("view", None)
     return e
 
 
@@ -162,7 +164,10 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     ``logs``: ``{label: SimulationLog}`` (any robot and controller; a shorter, diverged log holds its
     last pose). ``extras``: ``reference`` ((n, 3) task-space path), ``obstacles`` (list of
     ``{"center": [x, y, z], "radius": r}``), ``dims`` (2: vertical discs at the obstacle height;
-    3: spheres).
+    3: spheres), ``ground`` (``{"center": [x, y, z], "size": [lx, ly]}``: a flat 1 cm thick box whose top
+    face is centred at ``center``, drawn once under all copies), ``view`` (``{"target": [x, y, z],
+    "position": [x, y, z]}``: world points the camera orbits and starts from, instead of the default
+    three-quarter view).
     """
     import meshcat.geometry as mg
     import meshcat.transformations as mt
@@ -179,6 +184,11 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     cache: dict = {}
     root = vis["p2us"]
     root.delete()
+    if ex["ground"]:
+        gc = np.asarray(ex["ground"]["center"], float).reshape(3)
+        lx, ly = (float(v) for v in ex["ground"]["size"])
+        root["ground"].set_object(mg.Box([lx, ly, 0.01]), mg.MeshLambertMaterial(color=0xB8B4A8))
+        root["ground"].set_transform(mt.translation_matrix(gc - [0.0, 0.0, 0.005]))
     for k, label in enumerate(labels):
         offset = np.array([0.0, (k - (n - 1) / 2.0) * spacing, 0.0])
         grp = root[_safe(label)]
@@ -215,22 +225,30 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
                 with anim.at_frame(grp["robot"], f) as frame:
                     for vi in moving:
                         frame[vi.name].set_transform(Ps[vi.index] @ vi.fix)
-    _camera(vis, spacing, n, robot, gm)
+    first = next((lg for lg in logs.values() if len(lg.q)), None)
+    _camera(vis, spacing, n, robot, gm, None if first is None else np.asarray(first.q[0], float), ex["view"])
     return anim
 
 
-def _camera(vis, spacing: float, n: int, robot, gm) -> None:
-    """A three-quarter view, from +x and above, framing every copy (the camera's ``rotated`` frame
-    is three.js's y-up frame: (x, y, z)_three = (x, z, -y)_world)."""
-    P = np.array([T[:3, 3] for T in _placements(robot, gm, robot.q_home)]).reshape(-1, 3)
+def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:
+    """A three-quarter view, from +x and above, framing every copy at configuration ``q`` (default
+    home; the scene passes the first logged one) (the camera's ``rotated`` frame is three.js's y-up
+    frame: (x, y, z)_three = (x, z, -y)_world)."""
+    P = np.array([T[:3, 3] for T in _placements(robot, gm, robot.q_home if q is None else q)]).reshape(-1, 3)
     if len(P) == 0:
         P = np.zeros((1, 3))
     c = 0.5 * (P.min(axis=0) + P.max(axis=0))
     size = float(np.ptp(P, axis=0).max()) + 0.1
     width = (n - 1) * spacing + size
     d = 0.6 * width + 0.3
-    vis["/Cameras/default"].set_transform(np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, c[2]], [0, 0, 0, 1.0]]))
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.8 * d, 0.45 * d, 0.25 * d])
+    pos = [0.8 * d, 0.45 * d, 0.25 * d]
+    if view is not None:
+        c = np.asarray(view["target"], float).reshape(3)
+        dx, dy, dz = np.asarray(view["position"], float).reshape(3) - c
+        pos = [float(dx), float(dz), float(-dy)]
+    vis["/Cameras/default"].set_transform(np.array([[1, 0, 0, c[0]], [0, 1, 0, c[1] if view is not None else 0.0],
+                                                    [0, 0, 1, c[2]], [0, 0, 0, 1.0]]))
+    vis["/Cameras/default/rotated/<object>"].set_property("position", pos)
     vis["/Axes"].set_property("visible", False)
     vis["/Background"].set_property("top_color", [0.97, 0.97, 0.97])
     vis["/Background"].set_property("bottom_color", [0.85, 0.86, 0.88])

@@ -14,9 +14,14 @@
   lengths 0.4, 0.4, 0.625, 0.4, 0.4 m; COM 0.272 m above the ankle, 0.237 m above the knee, 0.425 m above
   the hip, 0.163 m below the hip, 0.128 m below the swing knee.
   Torque limits: 100 N m on knees and hips, 0 on the passive stance ankle; joint rates 20 rad/s.
+  Visuals (drawing only, no effect on the dynamics): cylinders along each leg segment, torso box, spheres
+  at the stance contact point and the swing foot; stance leg red, swing leg blue, drawn 0.07 m to either
+  side of the sagittal plane (y).
 -->
 <robot name="kelly5">
-  <link name="ground"/>
+  <link name="ground">
+    <visual name="stance_contact"><origin xyz="0 -0.07 0"/><geometry><sphere radius="0.02"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
 
   <joint name="stance_ankle" type="revolute">
     <parent link="ground"/><child link="stance_tibia"/>
@@ -26,6 +31,7 @@
   <link name="stance_tibia">
     <inertial><origin xyz="0 0 0.272"/><mass value="3.2"/>
       <inertia ixx="0.93" ixy="0" ixz="0" iyy="0.93" iyz="0" izz="0.93"/></inertial>
+    <visual name="stance_tibia"><origin xyz="0 -0.07 0.2"/><geometry><cylinder radius="0.03" length="0.4"/></geometry><material name="stance_red"><color rgba="0.84 0.15 0.16 1"/></material></visual>
   </link>
 
   <joint name="stance_knee" type="revolute">
@@ -36,6 +42,7 @@
   <link name="stance_femur">
     <inertial><origin xyz="0 0 0.237"/><mass value="6.8"/>
       <inertia ixx="1.08" ixy="0" ixz="0" iyy="1.08" iyz="0" izz="1.08"/></inertial>
+    <visual name="stance_femur"><origin xyz="0 -0.07 0.2"/><geometry><cylinder radius="0.04" length="0.4"/></geometry><material name="stance_red"><color rgba="0.84 0.15 0.16 1"/></material></visual>
   </link>
 
   <joint name="stance_hip" type="revolute">
@@ -46,6 +53,7 @@
   <link name="torso">
     <inertial><origin xyz="0 0 0.425"/><mass value="20"/>
       <inertia ixx="2.22" ixy="0" ixz="0" iyy="2.22" iyz="0" izz="2.22"/></inertial>
+    <visual name="torso"><origin xyz="0 0 0.3125"/><geometry><box size="0.12 0.24 0.625"/></geometry><material name="torso_grey"><color rgba="0.62 0.64 0.68 1"/></material></visual>
   </link>
   <joint name="torso_top_fixed" type="fixed">
     <parent link="torso"/><child link="torso_top"/><origin xyz="0 0 0.625"/>
@@ -60,6 +68,7 @@
   <link name="swing_femur">
     <inertial><origin xyz="0 0 -0.163"/><mass value="6.8"/>
       <inertia ixx="1.08" ixy="0" ixz="0" iyy="1.08" iyz="0" izz="1.08"/></inertial>
+    <visual name="swing_femur"><origin xyz="0 0.07 -0.2"/><geometry><cylinder radius="0.04" length="0.4"/></geometry><material name="swing_blue"><color rgba="0.12 0.47 0.71 1"/></material></visual>
   </link>
 
   <joint name="swing_knee" type="revolute">
@@ -70,9 +79,12 @@
   <link name="swing_tibia">
     <inertial><origin xyz="0 0 -0.128"/><mass value="3.2"/>
       <inertia ixx="0.93" ixy="0" ixz="0" iyy="0.93" iyz="0" izz="0.93"/></inertial>
+    <visual name="swing_tibia"><origin xyz="0 0.07 -0.2"/><geometry><cylinder radius="0.03" length="0.4"/></geometry><material name="swing_blue"><color rgba="0.12 0.47 0.71 1"/></material></visual>
   </link>
   <joint name="swing_foot_fixed" type="fixed">
     <parent link="swing_tibia"/><child link="swing_foot"/><origin xyz="0 0 -0.4"/>
   </joint>
-  <link name="swing_foot"/>
+  <link name="swing_foot">
+    <visual name="swing_contact"><origin xyz="0 0.07 0"/><geometry><sphere radius="0.02"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
 </robot>

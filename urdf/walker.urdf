@@ -25,6 +25,9 @@
   Pinocchio builds them (pin 4.1: left leg first); code looks joints up by name;
   the HAT origin is the hip joint centre.  Angles are relative; knee flexion is positive (lower limit 0 =
   no hyperextension).  Torque limits 200 N m on hips, knees and ankles (effort), velocity limits in rad/s.
+  Visuals (drawing only, no effect on the dynamics): HAT box + head sphere, thigh and shank cylinders,
+  foot box (heel to toe tip, sole at the contact height), small spheres at the heel / toe contact points;
+  right leg red, left leg blue, drawn 0.09 m to either side of the sagittal plane (y) so both legs show.
 -->
 <robot name="walker">
   <link name="world"/>
@@ -45,6 +48,8 @@
   <link name="hat">
     <inertial><origin xyz="0 0 0.3155"/><mass value="47.46"/>
       <inertia ixx="2.96587" ixy="0" ixz="0" iyy="2.96587" iyz="0" izz="0.5"/></inertial>
+    <visual name="hat_trunk"><origin xyz="0 0 0.252"/><geometry><box size="0.16 0.30 0.504"/></geometry><material name="hat_grey"><color rgba="0.62 0.64 0.68 1"/></material></visual>
+    <visual name="hat_head"><origin xyz="0 0 0.624"/><geometry><sphere radius="0.10"/></geometry><material name="hat_grey"><color rgba="0.62 0.64 0.68 1"/></material></visual>
   </link>
 
   <joint name="hip_r" type="revolute">
@@ -54,6 +59,7 @@
   <link name="thigh_r">
     <inertial><origin xyz="0 0 -0.1856"/><mass value="7.0"/>
       <inertia ixx="0.13425" ixy="0" ixz="0" iyy="0.13425" iyz="0" izz="0.02"/></inertial>
+    <visual name="thigh_r"><origin xyz="0 -0.09 -0.21435"/><geometry><cylinder radius="0.055" length="0.4287"/></geometry><material name="right_red"><color rgba="0.84 0.15 0.16 1"/></material></visual>
   </link>
   <joint name="knee_r" type="revolute">
     <parent link="thigh_r"/><child link="shank_r"/><origin xyz="0 0 -0.4287"/><axis xyz="0 1 0"/>
@@ -62,6 +68,7 @@
   <link name="shank_r">
     <inertial><origin xyz="0 0 -0.1864"/><mass value="3.255"/>
       <inertia ixx="0.05502" ixy="0" ixz="0" iyy="0.05502" iyz="0" izz="0.006"/></inertial>
+    <visual name="shank_r"><origin xyz="0 -0.09 -0.21525"/><geometry><cylinder radius="0.04" length="0.4305"/></geometry><material name="right_red"><color rgba="0.84 0.15 0.16 1"/></material></visual>
   </link>
   <joint name="ankle_r" type="revolute">
     <parent link="shank_r"/><child link="foot_r"/><origin xyz="0 0 -0.4305"/><axis xyz="0 1 0"/>
@@ -70,15 +77,20 @@
   <link name="foot_r">
     <inertial><origin xyz="0.08 0 -0.035"/><mass value="1.015"/>
       <inertia ixx="0.0162" ixy="0" ixz="0" iyy="0.0162" iyz="0" izz="0.0162"/></inertial>
+    <visual name="foot_r"><origin xyz="0.083 -0.09 -0.044125"/><geometry><box size="0.266 0.09 0.04825"/></geometry><material name="right_red"><color rgba="0.84 0.15 0.16 1"/></material></visual>
   </link>
   <joint name="heel_r_fixed" type="fixed">
     <parent link="foot_r"/><child link="heel_r"/><origin xyz="-0.05 0 -0.06825"/>
   </joint>
-  <link name="heel_r"/>
+  <link name="heel_r">
+    <visual name="heel_r"><origin xyz="0 -0.09 0"/><geometry><sphere radius="0.015"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
   <joint name="toe_r_fixed" type="fixed">
     <parent link="foot_r"/><child link="toe_r"/><origin xyz="0.16 0 -0.06825"/>
   </joint>
-  <link name="toe_r"/>
+  <link name="toe_r">
+    <visual name="toe_r"><origin xyz="0 -0.09 0"/><geometry><sphere radius="0.015"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
 
   <joint name="hip_l" type="revolute">
     <parent link="hat"/><child link="thigh_l"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
@@ -87,6 +99,7 @@
   <link name="thigh_l">
     <inertial><origin xyz="0 0 -0.1856"/><mass value="7.0"/>
       <inertia ixx="0.13425" ixy="0" ixz="0" iyy="0.13425" iyz="0" izz="0.02"/></inertial>
+    <visual name="thigh_l"><origin xyz="0 0.09 -0.21435"/><geometry><cylinder radius="0.055" length="0.4287"/></geometry><material name="left_blue"><color rgba="0.12 0.47 0.71 1"/></material></visual>
   </link>
   <joint name="knee_l" type="revolute">
     <parent link="thigh_l"/><child link="shank_l"/><origin xyz="0 0 -0.4287"/><axis xyz="0 1 0"/>
@@ -95,6 +108,7 @@
   <link name="shank_l">
     <inertial><origin xyz="0 0 -0.1864"/><mass value="3.255"/>
       <inertia ixx="0.05502" ixy="0" ixz="0" iyy="0.05502" iyz="0" izz="0.006"/></inertial>
+    <visual name="shank_l"><origin xyz="0 0.09 -0.21525"/><geometry><cylinder radius="0.04" length="0.4305"/></geometry><material name="left_blue"><color rgba="0.12 0.47 0.71 1"/></material></visual>
   </link>
   <joint name="ankle_l" type="revolute">
     <parent link="shank_l"/><child link="foot_l"/><origin xyz="0 0 -0.4305"/><axis xyz="0 1 0"/>
@@ -103,13 +117,18 @@
   <link name="foot_l">
     <inertial><origin xyz="0.08 0 -0.035"/><mass value="1.015"/>
       <inertia ixx="0.0162" ixy="0" ixz="0" iyy="0.0162" iyz="0" izz="0.0162"/></inertial>
+    <visual name="foot_l"><origin xyz="0.083 0.09 -0.044125"/><geometry><box size="0.266 0.09 0.04825"/></geometry><material name="left_blue"><color rgba="0.12 0.47 0.71 1"/></material></visual>
   </link>
   <joint name="heel_l_fixed" type="fixed">
     <parent link="foot_l"/><child link="heel_l"/><origin xyz="-0.05 0 -0.06825"/>
   </joint>
-  <link name="heel_l"/>
+  <link name="heel_l">
+    <visual name="heel_l"><origin xyz="0 0.09 0"/><geometry><sphere radius="0.015"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
   <joint name="toe_l_fixed" type="fixed">
     <parent link="foot_l"/><child link="toe_l"/><origin xyz="0.16 0 -0.06825"/>
   </joint>
-  <link name="toe_l"/>
+  <link name="toe_l">
+    <visual name="toe_l"><origin xyz="0 0.09 0"/><geometry><sphere radius="0.015"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
+  </link>
 </robot>

@@ -1,4 +1,4 @@
-"""Configuration parsing, ``optimize_gait`` and the gait outputs (gait.json, trajectory.npz, plots, html)."""
+"""Configuration parsing, ``optimize_gait`` and the gait outputs (gait.json, trajectory.npz, plots, scene.html)."""
 from __future__ import annotations
 
 import json
@@ -7,58 +7,93 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError
+
 
 # --- config helpers ---------------------------------------------------------------------------------
-def load_toml(path) -> dict:
+class TrackedConfig(dict):
+    """A parsed TOML table that remembers which dotted keys were read (to reject unknown keys)."""
+
+    def __init__(self, data: dict, path: Path):
+        super().__init__(data)
+        self.path = Path(path)
+        self.used: set[str] = set()
+
+
+def load_toml(path) -> TrackedConfig:
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"config: file not found: {path}")
+        raise ConfigError(f"config file not found: {path}")
     try:
         with open(path, "rb") as fh:
-            return tomllib.load(fh)
+            return TrackedConfig(tomllib.load(fh), path)
     except tomllib.TOMLDecodeError as e:
-        raise ValueError(f"config: {path} is not valid TOML: {e}") from None
+        raise ConfigError(f"{path.name}: TOML syntax error: {e}") from None
+
+
+def _leaf_keys(d: dict, prefix: str = "") -> list[str]:
+    out = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        out += _leaf_keys(v, key + ".") if isinstance(v, dict) else [key]
+    return out
+
+
+def check_unknown_keys(cfg, allowed=("scenario.kind", "scenario.description", "scenario.seed")) -> None:
+    """Raise ConfigError for a key that nothing read, with a did-you-mean among the keys that were."""
+    if not isinstance(cfg, TrackedConfig):
+        return
+    import difflib
+
+    for key in _leaf_keys(cfg):
+        if key in cfg.used or key in allowed:
+            continue
+        close = difflib.get_close_matches(key, sorted(cfg.used), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else f" (known keys: {', '.join(sorted(cfg.used))})"
+        raise ConfigError(f"{cfg.path.name}: unknown key '{key}'{hint}")
 
 
 def get(cfg: dict, key: str, default=None, kind=None, lo=None, hi=None, choices=None, required=False):
-    """Dotted-key lookup with validation; raises ValueError naming the key."""
+    """Dotted-key lookup with validation; raises ConfigError (a ValueError) naming the key."""
+    if isinstance(cfg, TrackedConfig):
+        cfg.used.add(key)
     cur = cfg
     parts = key.split(".")
     for p in parts:
         if not isinstance(cur, dict) or p not in cur:
             if required:
-                raise ValueError(f"{key}: missing")
+                raise ConfigError(f"{key}: missing")
             return default
         cur = cur[p]
     val = cur
     if kind is float:
         if isinstance(val, bool) or not isinstance(val, (int, float)):
-            raise ValueError(f"{key}: expected a number, got {val!r}")
+            raise ConfigError(f"{key}: expected a number, got {val!r}")
         val = float(val)
     elif kind is int:
         if isinstance(val, bool) or not isinstance(val, int):
-            raise ValueError(f"{key}: expected an integer, got {val!r}")
+            raise ConfigError(f"{key}: expected an integer, got {val!r}")
     elif kind is bool:
         if not isinstance(val, bool):
-            raise ValueError(f"{key}: expected true/false, got {val!r}")
+            raise ConfigError(f"{key}: expected true/false, got {val!r}")
     elif kind is str:
         if not isinstance(val, str):
-            raise ValueError(f"{key}: expected a string, got {val!r}")
+            raise ConfigError(f"{key}: expected a string, got {val!r}")
     if lo is not None and val < lo:
-        raise ValueError(f"{key}: must be >= {lo}, got {val!r}")
+        raise ConfigError(f"{key}: must be >= {lo}, got {val!r}")
     if hi is not None and val > hi:
-        raise ValueError(f"{key}: must be <= {hi}, got {val!r}")
+        raise ConfigError(f"{key}: must be <= {hi}, got {val!r}")
     if choices is not None and val not in choices:
-        raise ValueError(f"{key}: must be one of {list(choices)}, got {val!r}")
+        raise ConfigError(f"{key}: must be one of {list(choices)}, got {val!r}")
     return val
 
 
 def _int_list(cfg, key, n, default, lo=1):
     val = get(cfg, key, default)
     if not isinstance(val, list) or len(val) != n or not all(isinstance(x, int) and not isinstance(x, bool) for x in val):
-        raise ValueError(f"{key}: expected a list of {n} integers, got {val!r}")
+        raise ConfigError(f"{key}: expected a list of {n} integers, got {val!r}")
     if any(x < lo for x in val):
-        raise ValueError(f"{key}: every entry must be >= {lo}, got {val!r}")
+        raise ConfigError(f"{key}: every entry must be >= {lo}, got {val!r}")
     return tuple(val)
 
 
@@ -68,7 +103,7 @@ def _pair_list(cfg, key, n, default):
         isinstance(p, list) and len(p) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in p)
         and 0 < p[0] <= p[1] for p in val)
     if not ok:
-        raise ValueError(f"{key}: expected {n} pairs [min, max] with 0 < min <= max, got {val!r}")
+        raise ConfigError(f"{key}: expected {n} pairs [min, max] with 0 < min <= max, got {val!r}")
     return tuple(tuple(float(x) for x in p) for p in val)
 
 
@@ -88,11 +123,15 @@ def optimize_gait(config_path, out: Path | None = None) -> dict:
     seed = get(cfg, "solver.seed", 0, int, lo=0)
     opts = solver_opts(cfg)
     plots = get(cfg, "output.plots", True, bool)
-    html = get(cfg, "output.animation", False, bool)
+    scene, scene_fps, scene_steps = scene_options(cfg, default_steps=4 if model == "walker" else 1)
+    if model == "kelly5" and scene_steps != 1:
+        raise ConfigError(f"output.scene_steps: the kelly5 chain is rooted at the stance foot, its scene shows "
+                         f"one step (set 1), got {scene_steps}")
     if model == "kelly5":
         from .kelly5 import solve_kelly5
         N = get(cfg, "collocation.segments", 25, int, lo=2, hi=2000)
         coarse = get(cfg, "solver.coarse_segments", 0, int, lo=0, hi=2000)
+        check_unknown_keys(cfg)
         prob, res = solve_kelly5(method, N, multistart=multistart, seed=seed, coarse_N=coarse or None, opts=opts)
         tr = prob.analyse(res)
         summary = {k: res[k] for k in ("objective", "iterations", "wall_s", "method", "segments", "status",
@@ -111,6 +150,7 @@ def optimize_gait(config_path, out: Path | None = None) -> dict:
         prob = WalkerGaitProblem(spec, opts)
         build_s = _t.perf_counter() - t0
         coarse = get(cfg, "solver.coarse_segments", None)
+        check_unknown_keys(cfg)
         w0 = None
         total_wall, total_it = 0.0, 0
         if coarse is not None:
@@ -154,9 +194,17 @@ def optimize_gait(config_path, out: Path | None = None) -> dict:
         save_trajectory(out / "trajectory.npz", tr, res["w"], model)
         if plots:
             plot_gait(out, tr, model, mu)
-        if html:
-            write_animation(out / "gait.html", tr, model)
+        if scene:
+            write_gait_scene(out / "scene.html", tr, model, scene_steps, scene_fps)
     return summary
+
+
+def scene_options(cfg, default_steps=1, section="output", default=False):
+    """``[<section>] scene`` (bool), ``scene_fps`` (5..25 frames per second), ``scene_steps`` (>= 1)."""
+    if isinstance(cfg.get(section), dict) and "animation" in cfg[section]:
+        raise ConfigError(f"{section}.animation: renamed to {section}.scene (writes scene.html through p2us_pin.scene)")
+    return (get(cfg, f"{section}.scene", default, bool), get(cfg, f"{section}.scene_fps", 25, int, lo=5, hi=25),
+            get(cfg, f"{section}.scene_steps", default_steps, int, lo=1, hi=100))
 
 
 def walker_spec(cfg, method):
@@ -274,50 +322,88 @@ def plot_gait(out: Path, tr, model, mu):
     fig.tight_layout(); fig.savefig(out / "grf_cop.png", dpi=110); plt.close(fig)
 
 
-def write_animation(path: Path, tr, model):
-    """Self-contained meshcat html of the stick figure (segments as thin boxes between joint frames)."""
-    import meshcat
-    import meshcat.geometry as g
-    import meshcat.transformations as tf
-    from meshcat.animation import Animation
-    from .model import PinDynamics, kelly5_model, walker_model
-    pm = kelly5_model() if model == "kelly5" else walker_model()
-    dyn = PinDynamics(pm)
-    if model == "kelly5":
-        segs = [("ground", "stance_knee"), ("stance_knee", "stance_hip"), ("stance_hip", "torso_top"),
-                ("stance_hip", "swing_knee"), ("swing_knee", "swing_foot")]
-    else:
-        segs = [("hat", "hat_top")]
-        segs = []
-        for s in ("r", "l"):
-            segs += [(f"hip_{s}", f"knee_{s}"), (f"knee_{s}", f"ankle_{s}"), (f"heel_{s}", f"toe_{s}"),
-                     (f"ankle_{s}", f"heel_{s}"), (f"ankle_{s}", f"toe_{s}")]
-    import contextlib
-    import io
-    with contextlib.redirect_stdout(io.StringIO()):
-        vis = meshcat.Visualizer()
-    try:
-        for i, _ in enumerate(segs):
-            vis[f"seg{i}"].set_object(g.Box([0.02, 0.02, 1.0]), g.MeshLambertMaterial(color=0x3366cc))
-        anim = Animation(default_framerate=50)
-        q = np.hstack([d["q"][:, ~d["mid"]] for d in tr])
-        for fi, qq in enumerate(q.T):
-            dyn.kinematics(qq)
-            with anim.at_frame(vis, fi) as frame:
-                for i, (a, b) in enumerate(segs):
-                    pa = dyn.data.oMf[pm.getFrameId(a)].translation
-                    pb = dyn.data.oMf[pm.getFrameId(b)].translation
-                    d = pb - pa
-                    L = max(np.linalg.norm(d), 1e-6)
-                    ang = np.arctan2(d[0], d[2])
-                    T = tf.translation_matrix((pa + pb) / 2) @ tf.rotation_matrix(ang, [0, 1, 0]) @ \
-                        np.diag([1, 1, L, 1])
-                    frame[f"seg{i}"].set_transform(T)
-        vis.set_animation(anim, play=True, repetitions=float("inf"))
-        Path(path).write_text(vis.static_html())
-    finally:
-        try:
-            vis.window.server_proc.kill()
-            vis.window.server_proc.wait()
-        except Exception:
-            pass
+class MotionLog:
+    """Minimal log for :func:`p2us_pin.scene.scene_html`: times ``t`` (n,) [s], full configurations ``q``
+    (n, nq) of the robot's Pinocchio model, hip-centre trace ``x`` (n, 3) [m]."""
+
+    def __init__(self, t, q, x):
+        self.t, self.q, self.x = np.asarray(t, float), np.asarray(q, float), np.asarray(x, float)
+
+
+#: joint whose origin is the hip centre (walker: the HAT origin; kelly5: the stance hip)
+HIP_JOINT = {"walker": "base_pitch", "kelly5": "stance_hip"}
+
+
+def hip_trace(pin_model, q: np.ndarray, model: str) -> np.ndarray:
+    """World positions (n, 3) of the hip centre for configurations q (n, nq), by forward kinematics."""
+    import pinocchio as pin
+    jid = pin_model.getJointId(HIP_JOINT[model])
+    data = pin_model.createData()
+    out = np.empty((len(q), 3))
+    for i, qq in enumerate(q):
+        pin.forwardKinematics(pin_model, data, qq)
+        out[i] = data.oMi[jid].translation
+    return out
+
+
+def gait_motion(tr, model: str, steps: int = 1):
+    """Knot times (n,) and configurations (n, nq) of ``steps`` consecutive steps of the optimised gait.
+
+    One step is the right-stance plan (knots and Hermite-Simpson midpoints, sorted in time).  Step k of a
+    walker gait is the plan relabelled k times (legs swapped, ``walker_relabel``) and shifted forward by
+    k L, L = x(T) - x(0) the planned step length, and delayed by k T; periodicity of the NLP makes the
+    pieces join.  Kelly's chain is rooted at the stance foot, so it has one step only.
+    """
+    t = np.concatenate([d["t"] for d in tr])
+    q = np.hstack([d["q"] for d in tr]).T
+    o = np.argsort(t, kind="stable")
+    t, q = t[o] - t[o][0], q[o]
+    if model != "walker" or steps == 1:
+        return t, q
+    from .model import walker_model, walker_relabel
+    P = walker_relabel(walker_model())
+    T, L = float(t[-1]), float(q[-1, 0] - q[0, 0])
+    ts, qs = [], []
+    for k in range(steps):
+        qk = q @ P.T if k % 2 else q.copy()
+        qk[:, 0] += k * L
+        ts.append(t + k * T)
+        qs.append(qk)
+    return np.concatenate(ts), np.vstack(qs)
+
+
+def ground_extra(x: np.ndarray, margin: float = 1.0) -> dict:
+    """Flat ground (top face z = 0) under a trace x (n, 3), ``margin`` metres beyond it in x."""
+    lo, hi = float(np.min(x[:, 0])) - margin, float(np.max(x[:, 0])) + margin
+    return {"center": [0.5 * (lo + hi), 0.0, 0.0], "size": [hi - lo, 1.2]}
+
+
+def side_view(x: np.ndarray) -> dict:
+    """Camera looking at the sagittal plane from the robot's right (-y), slightly from the front and above,
+    centred on the hip trace x (n, 3) and far enough back (2.9 m, or 0.75 times the trace length) to
+    show all of it."""
+    x0, x1 = float(np.min(x[:, 0])), float(np.max(x[:, 0]))
+    xc, zc = 0.5 * (x0 + x1), 0.5 * float(x[0, 2])
+    d = max(2.9, 0.75 * (x1 - x0))
+    return {"target": [xc, 0.0, zc], "position": [xc + 0.2 * d, -d, zc + 0.2 * d]}
+
+
+def write_motion_scene(path: Path, model: str, t, q, fps: int = 25, label: str = "gait") -> int:
+    """scene.html of a motion of ``urdf/<model>.urdf`` (its URDF visuals) via :func:`p2us_pin.scene.scene_html`,
+    with the hip trace and the ground; returns the size in bytes."""
+    from ..robot import load_robot
+    from ..scene import scene_html
+    robot = load_robot(model)
+    q = np.asarray(q, float)
+    if q.shape[1] != robot.model.nq:
+        raise ConfigError(f"scene: configurations have {q.shape[1]} coordinates, {model}.urdf has {robot.model.nq}")
+    x = hip_trace(robot.model, q, model)
+    html = scene_html(robot, {label: MotionLog(t, q, x)}, {"ground": ground_extra(x), "view": side_view(x)}, fps=fps)
+    Path(path).write_text(html)
+    return len(html.encode())
+
+
+def write_gait_scene(path: Path, tr, model: str, steps: int = 1, fps: int = 25) -> int:
+    """scene.html of ``steps`` repeated steps of the optimised gait (see :func:`gait_motion`)."""
+    t, q = gait_motion(tr, model, steps)
+    return write_motion_scene(path, model, t, q, fps, label="gait")

@@ -1,12 +1,14 @@
 """Closed-loop walking: the optimised gait tracked by the QP controller on the contact plant.
 
-``run_walk(config, out)`` loads (or solves) the gait, simulates at 1 kHz and returns the metrics dict.
+``run_walk(config, out)`` loads (or solves) the gait, simulates at 1 kHz, writes ``metrics.json``, ``walk.png``
+and ``scene.html`` (plus the solved gait's outputs under ``gait/``) and returns the metrics dict.
 The controller (:mod:`controllers.walker_qp`) sees only M, h, Jacobians and contact switches; the plant
 (:mod:`contact_sim`) resolves its own contact forces.
 """
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 
@@ -15,7 +17,8 @@ import pinocchio as pin
 
 from .contact_sim import POINTS, WalkerPlant
 from .gait import ACTUATED, actuation_matrix
-from .gait_io import _jsonable, get, load_toml, load_trajectory
+from ..errors import ConfigError
+from .gait_io import _jsonable, check_unknown_keys, get, load_toml, load_trajectory, scene_options, write_motion_scene
 from .model import PinDynamics, joint_index, walker_model, walker_relabel
 from controllers.walker_qp import WalkerQP
 
@@ -209,6 +212,8 @@ def simulate(tr, n_steps=20, mu=0.6, dt=1e-3, kp=400.0, kd=40.0, w_pitch=10.0, p
         if len(touchdowns) >= n_steps and t_max is None:
             break
     wall = time.perf_counter() - wall0
+    if record and (not log or log[-1][0] != t):
+        log.append((t, q.copy(), tau.copy(), {p: f.copy() for p, f in forces.items()}))
     step_slips = step_slips[1:] + [max(foot_slip.values())]
     xs = [x for _, _, x in touchdowns]
     steps_len = np.diff(xs) if len(xs) > 1 else np.array([])
@@ -235,7 +240,15 @@ def simulate(tr, n_steps=20, mu=0.6, dt=1e-3, kp=400.0, kd=40.0, w_pitch=10.0, p
     return res
 
 
-def run_walk(config_path, out: Path | None = None) -> dict:
+def run_walk(config_path, out: Path | str | None = None, write: bool = True) -> dict:
+    """Closed-loop walk of a ``[scenario] kind = "walker_walk"`` config; returns the metrics dict.
+
+    With ``write`` the results go to ``out`` (default ``<outputs.dir>/<scenario.name>-<timestamp>``, as
+    for the other scenarios): ``metrics.json`` (the dict), ``walk.png`` (joint angles, torques, GRF against
+    the friction cone, centre of pressure; ``outputs.plots``), ``scene.html`` (``outputs.scene``: the walk
+    through :func:`p2us_pin.scene.scene_html`, ``outputs.scene_fps`` <= 25) and, when the gait is solved
+    here, the gait's own outputs under ``gait/``.
+    """
     cfg = load_toml(config_path)
     gait_cfg = get(cfg, "walk.gait_config", "configs/walker_gait.toml", str)
     traj = get(cfg, "walk.trajectory", "", str)
@@ -249,28 +262,60 @@ def run_walk(config_path, out: Path | None = None) -> dict:
     push_dur = get(cfg, "push.duration_s", 0.1, float, lo=1e-3, hi=1.0)
     push_max = get(cfg, "push.max_impulse_Ns", 0.0, float, lo=0.0)
     push_iters = get(cfg, "push.bisection_iters", 5, int, lo=0, hi=20)
+    plots = get(cfg, "outputs.plots", True, bool)
+    scene, scene_fps, _ = scene_options(cfg, section="outputs", default=True)
+    name = get(cfg, "scenario.name", "walker_walk", str)
+    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
+        raise ConfigError(f"scenario.name: must be folder-safe (letters, digits, _ . -), got {name!r}")
+    out_dir = get(cfg, "outputs.dir", "results", str)
+    check_unknown_keys(cfg)
     if traj:
         tr = load_trajectory(_resolve(traj, config_path, "walk.trajectory"))
-    else:
+    if write:
+        out = Path(out) if out is not None else _default_out(out_dir, name)
+        out.mkdir(parents=True, exist_ok=True)
+    if not traj:
         from .gait_io import optimize_gait
         import tempfile
         gp = _resolve(gait_cfg, config_path, "walk.gait_config")
         with tempfile.TemporaryDirectory() as td:
-            optimize_gait(gp, Path(td))
-            tr = load_trajectory(Path(td) / "trajectory.npz")
-    res = simulate(tr, n_steps=n_steps, mu=mu, dt=dt, kp=kp, kd=kd, w_pitch=w_pitch, record=out is not None)
+            gdir = out / "gait" if write else Path(td)
+            optimize_gait(gp, gdir)
+            tr = load_trajectory(gdir / "trajectory.npz")
+    res = simulate(tr, n_steps=n_steps, mu=mu, dt=dt, kp=kp, kd=kd, w_pitch=w_pitch, record=write)
     log = res.pop("_log", None)
     res.pop("_touchdowns", None)
     if push_max > 0 and not res["fell"]:
         res["push"] = push_search(tr, push_steps, push_dur, push_max, push_iters, mu, dt, kp, kd, w_pitch)
     res = _jsonable(res)
-    if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "walk.json").write_text(json.dumps(res, indent=2))
-        if log:
+    if write:
+        (out / "metrics.json").write_text(json.dumps(res, indent=2))
+        if log and plots:
             plot_walk(out, log, mu)
+        if log and scene:
+            write_walk_scene(out / "scene.html", log, scene_fps)
+        res = dict(res, results_dir=str(out))
     return res
+
+
+def write_walk_scene(path: Path, log, fps: int = 25) -> int:
+    """scene.html of the recorded closed-loop walk (``simulate(record=True)`` log: (t, q, tau, forces)
+    every 5 ticks and the final state), sampled at ``fps``; non-finite states (a fall) are dropped."""
+    t = np.array([e[0] for e in log])
+    q = np.array([e[1] for e in log])
+    ok = np.all(np.isfinite(q), axis=1)
+    return write_motion_scene(path, "walker", t[ok], q[ok], fps, label="walk")
+
+
+def _default_out(parent: str, name: str) -> Path:
+    """``<parent>/<name>-<YYYYmmdd-HHMMSS>`` (relative to the working directory), made unique."""
+    import datetime as _dt
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path(parent) if Path(parent).is_absolute() else Path.cwd() / parent
+    out, k = base / f"{name}-{stamp}", 1
+    while out.exists():
+        out, k = base / f"{name}-{stamp}-{k}", k + 1
+    return out
 
 
 def _resolve(path, config_path, key):
@@ -281,7 +326,7 @@ def _resolve(path, config_path, key):
     for c in cands:
         if c.is_file():
             return c
-    raise ValueError(f"{key}: file not found: {path}")
+    raise ConfigError(f"{key}: file not found: {path}")
 
 
 def push_search(tr, after, dur, imax, iters, mu, dt, kp, kd, w_pitch):
