@@ -57,11 +57,23 @@ def _canon(label: str) -> str:
     return label.upper()
 
 
+def _paper_key(label: str) -> str:
+    """Published controller a label is compared with: FL, SM, ABS, or ABS for variants "ABS-..."."""
+    return "ABS" if label.startswith("ABS-") else label
+
+
+def _labels(*dicts) -> list[str]:
+    """FL, SM, ABS, then any ABS variant ("ABS-HS": re-tuned gains) present in the given dicts."""
+    extra = sorted({k for d in dicts for k in d if k.startswith("ABS-")})
+    return ["FL", "SM", "ABS", *extra]
+
+
 def paper_table(scenario_name: str, metrics_by_label: dict, sweep: dict | None = None) -> list[dict]:
     """Rows {"quantity", "controller", "ours", "paper", "ratio"} for every published cell of the scenario.
 
     ``metrics_by_label``: {label: metrics dict of :func:`p2us_pin.metrics.tracking_metrics`} (labels
-    matched case-insensitively to FL / SM / ABS); ``sweep``: the dict of
+    matched case-insensitively to FL / SM / ABS; a label "ABS-<tag>", e.g. ABS-HS with re-tuned
+    gains, gets extra rows compared with the paper's ABS cell); ``sweep``: the dict of
     :func:`p2us_pin.study.uncertainty_sweep` (Table 4). Uncertainty scenarios also compare the
     maneuver 1 cells when metrics are given.
     """
@@ -72,18 +84,19 @@ def paper_table(scenario_name: str, metrics_by_label: dict, sweep: dict | None =
     if man is not None and ours:
         fig, tab = TABLE_NAMES[man]
         pub = PAPER[man]
-        for c in ("FL", "SM", "ABS"):
+        labels = _labels(ours)
+        for c in labels:
             m = ours.get(c)
             val = None if m is None else 1e3 * m["rms"]
-            rows.append(_row(f"{man} RMS error [mm] ({fig})", c, val, pub["rms_mm"].get(c)))
+            rows.append(_row(f"{man} RMS error [mm] ({fig})", c, val, pub["rms_mm"].get(_paper_key(c))))
         for q, key in (("ITAE", "itae"), ("IASE", "iase"), ("ITASE", "itase")):
-            for c in ("FL", "SM", "ABS"):
+            for c in labels:
                 m = ours.get(c)
-                rows.append(_row(f"{tab} {q}", c, None if m is None else m[key], pub[key].get(c)))
+                rows.append(_row(f"{tab} {q}", c, None if m is None else m[key], pub[key].get(_paper_key(c))))
     if sweep is not None:
         levels = [float(x) for x in sweep.get("levels", [])]
         sc = {_canon(k): v for k, v in sweep.get("controllers", {}).items()}
-        for c in ("FL", "SM", "ABS"):
+        for c in _labels(sc):
             for i, lvl in enumerate(LEVELS):
                 val = None
                 if c in sc:
@@ -91,7 +104,7 @@ def paper_table(scenario_name: str, metrics_by_label: dict, sweep: dict | None =
                         if abs(l2 - lvl) < 1e-9:
                             val = sc[c]["std"][j]
                 rows.append(_row(f"Table 4 error STD [m] at {round(100 * lvl)} %", c, val,
-                                 PAPER["uncertainty_std"][c][i]))
+                                 PAPER["uncertainty_std"][_paper_key(c)][i]))
     return rows
 
 
@@ -102,8 +115,8 @@ def format_table(rows: list[dict]) -> str:
             return "-"
         return f"{x:.4g}"
 
-    head = f"{'quantity':<38} {'ctrl':<5} {'ours':>11} {'paper':>11} {'ratio':>9}"
+    head = f"{'quantity':<38} {'ctrl':<6} {'ours':>11} {'paper':>11} {'ratio':>9}"
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['quantity']:<38} {r['controller']:<5} {f(r['ours']):>11} {f(r['paper']):>11} {f(r['ratio']):>9}")
+        lines.append(f"{r['quantity']:<38} {r['controller']:<6} {f(r['ours']):>11} {f(r['paper']):>11} {f(r['ratio']):>9}")
     return "\n".join(lines)

@@ -197,6 +197,6 @@ def test_default_run_is_the_bundled_maneuver1(tmp_path):
     dirs = list((tmp_path / "results").glob("p2us_maneuver1-*"))
     assert len(dirs) == 1
     m = json.loads((dirs[0] / "metrics.json").read_text())
-    assert set(m["controllers"]) == {"FL", "SM", "ABS"} and m["paper_comparison"]
+    assert set(m["controllers"]) == {"FL", "SM", "ABS", "ABS-HS"} and m["paper_comparison"]
     assert (dirs[0] / "scene.html").stat().st_size < 5e6
     assert "Table 3" in r.stdout

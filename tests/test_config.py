@@ -176,7 +176,7 @@ def test_every_bundled_tracking_config_validates_and_is_commented(name):
 def test_default_config_is_bundled():
     assert "p2us_maneuver1" in list_bundled_configs()
     cfg = load_config("p2us_maneuver1")  # bundled name works too
-    assert [c.display for c in cfg.controllers] == ["FL", "SM", "ABS"]
+    assert [c.display for c in cfg.controllers] == ["FL", "SM", "ABS", "ABS-HS"]
 
 
 def test_documented_examples_validate():

@@ -35,13 +35,15 @@ def check_ordering(res):
 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_ordering_short(name):
-    sc = build_scenario(load(name), duration=1.5)
+    cfg = load(name)
+    sc = build_scenario(cfg, duration=1.5)
     assert sc.plan.feasible
     res = run_scenario(sc)
     check_ordering(res)
+    names = {c.get("label", c["name"]): c["name"] for c in cfg["controllers"]}  # "ABS-HS" is an ABS
     for c, (log, m) in res.items():
         assert log.t[-1] == pytest.approx(1.5) and np.abs(log.residual).max() < 1e-6
-        assert log.meta["controller"]["name"] == c
+        assert log.meta["controller"]["name"] == names[c]
 
 
 @pytest.mark.slow
@@ -162,3 +164,45 @@ def test_disturbances():
         bad(0.0, np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="use 'none', 'sinusoidal' or 'callable'"):
         make_disturbance({"kind": "white"}, 3)
+
+
+def _hs_gains(cfg):
+    return [c for c in cfg["controllers"] if c.get("label") == "ABS-HS"][0]
+
+
+@pytest.mark.slow
+def test_abs_hs_retuned_gains_table4_and_ordering():
+    """ABS-HS (gains Harmony-Searched on eq. 52 by benchmarks/tune_abs.py, written in the configs).
+
+    Asserts, with the config's gains: ABS-HS's error STD changes by < 20 % between 5 % and 35 %
+    uncertainty (mean over plant seeds 1-3, 10 s), FL's STD grows with the uncertainty, and on
+    maneuver 1 at 30 % (seed 7) RMS ABS-HS < SM < FL. ~15 runs of 10 s.
+    """
+    cfg = load("p2us_uncertainty")
+    hs = _hs_gains(cfg)
+    assert hs["gains"] == _hs_gains(load("p2us_maneuver1"))["gains"]  # one set of tuned gains in both configs
+    cfg["controllers"] = [k for k in cfg["controllers"] if k.get("label", k["name"]) in ("FL", "ABS-HS")]
+    sw = uncertainty_sweep(cfg, [0.05, 0.35], cfg["study"]["seeds"])
+    c = sw["controllers"]
+    lo, hi = c["ABS-HS"]["std"]
+    assert abs(hi - lo) / lo < 0.20, (lo, hi)
+    assert c["FL"]["std"][1] > c["FL"]["std"][0], c["FL"]["std"]
+    m1 = load("p2us_maneuver1")
+    m1["controllers"] = [k for k in m1["controllers"] if k.get("label", k["name"]) in ("FL", "SM", "ABS-HS")]
+    res = run_scenario(build_scenario(m1))
+    a, s, f = (res[k][1]["rms"] for k in ("ABS-HS", "SM", "FL"))
+    assert a < s < f, (a, s, f)
+    assert not any("failure" in m for _, m in res.values())
+    print(f"\nABS-HS STD 5 % {1e6 * lo:.2f} um, 35 % {1e6 * hi:.2f} um ({100 * (hi / lo - 1):+.1f} %); "
+          f"RMS at 30 %: ABS-HS {1e3 * a:.4f}, SM {1e3 * s:.2f}, FL {1e3 * f:.2f} mm")
+
+
+def test_paper_table_rows_for_abs_variants():
+    fake = {c: {"rms": 1e-3, "itae": 0.01, "iase": 1e-5, "itase": 2e-5} for c in ("FL", "SM", "ABS", "ABS-HS")}
+    rows = paper_table("p2us_maneuver1", fake)
+    assert len(rows) == 16  # 4 quantities x (FL, SM, ABS, ABS-HS)
+    hs = [r for r in rows if r["controller"] == "ABS-HS" and r["quantity"].endswith("ITAE")][0]
+    assert hs["paper"] == PAPER["maneuver1"]["itae"]["ABS"]  # a variant is compared with the paper's ABS
+    sweep = {"levels": [0.05, 0.35], "controllers": {c: {"std": [1e-3, 2e-3]} for c in ("FL", "SM", "ABS", "ABS-HS")}}
+    rows = paper_table("p2us_uncertainty", {}, sweep)
+    assert len(rows) == 16 and sum(r["ours"] is not None for r in rows) == 8

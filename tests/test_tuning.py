@@ -47,3 +47,29 @@ def test_invalid_abs_gains_are_penalised_not_raised(sc):
         tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"kp": (1, 2)}, fixed={"kq": 1.0})
     with pytest.raises(ValueError, match="at least one gain"):
         tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {})
+
+
+def test_log_scale_search_spans_decades_and_init_is_first(sc):
+    """zeta in [0.01, 2000] searched in log10: the initial memory is log-uniform, not uniform.
+
+    Uniform draws would put 0.05 % of the samples below 1 (expected 0.006 of 12); log-uniform draws
+    put log10(100) / log10(2e5) = 38 % there (expected 4.6 of 12).
+    """
+    bounds = {"zeta": (0.01, 2000.0), "b": (1.0, 10.0)}
+    table2 = {"zeta": 0.0512, "b": 1.9789}
+    r = tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, fixed={"tau": 0.01},
+                   sim={**sc.sim, "duration": 0.02}, hsa={"hms": 12, "iterations": 0}, seed=5,
+                   log_scale=("zeta",), init=[table2])
+    z = np.array([g["zeta"] for g, _ in r.evaluated])
+    b = np.array([g["b"] for g, _ in r.evaluated])
+    assert len(z) == r.evaluations == 12 and r.log_scale == ("zeta",)
+    assert np.all((z >= 0.01) & (z <= 2000)) and np.all((b >= 1) & (b <= 10))
+    assert np.sum(z < 1.0) >= 3 and np.sum(z > 10.0) >= 3
+    assert r.evaluated[0][0]["zeta"] == pytest.approx(0.0512) and r.evaluated[0][0]["b"] == pytest.approx(1.9789)
+    assert r.objective == min(v for _, v in r.evaluated) and r.gains == min(r.evaluated, key=lambda e: e[1])[0]
+    with pytest.raises(ValueError, match="bounds > 0"):
+        tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"zeta": (0.0, 1.0)},
+                   log_scale=("zeta",))
+    with pytest.raises(ValueError, match="not in bounds"):
+        tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"zeta": (0.1, 1.0)},
+                   log_scale=("lam",))
