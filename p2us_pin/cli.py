@@ -179,6 +179,41 @@ def _view(args) -> int:
     return 0
 
 
+def _tune(args) -> int:
+    from pathlib import Path
+
+    from .config import bundled_config_path, read_toml
+    from .errors import ConfigError
+    from .tuning import tune_scenario
+
+    path = Path(args.config)
+    if not path.is_file() and bundled_config_path(args.config) is not None:
+        path = bundled_config_path(args.config)
+    cfg = read_toml(path)
+    bounds = {}
+    for b in args.bound:
+        try:
+            name, rng = b.split("=")
+            lo, hi = (float(x) for x in rng.split(":"))
+        except ValueError:
+            raise ConfigError(f"--bound {b!r}: write GAIN=LO:HI, e.g. zeta=0.01:2000") from None
+        if not 0 < lo < hi:
+            raise ConfigError(f"--bound {b!r}: need 0 < LO < HI (gains are searched in log scale)")
+        bounds[name] = (lo, hi)
+    try:
+        out = tune_scenario(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
+                            hms=args.hms, iterations=args.iterations)
+    except ValueError as exc:  # bad gain names or values reported by the controller registry
+        raise ConfigError(str(exc)) from None
+    text = json.dumps(out, indent=2)
+    print(text)
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "tuning.json").write_text(text)
+    return 0
+
+
 def _plan(args) -> int:
     from .config import load_config
     from .robot import load_robot
@@ -249,6 +284,17 @@ def build_parser() -> argparse.ArgumentParser:
     pp_.add_argument("--quiet", action="store_true")
     pp_.set_defaults(func=_plan)
 
+    pt = sub.add_parser("tune", help="Harmony-Search one controller's gains on the paper's cost (eq. 52)")
+    pt.add_argument("config", help="scenario config (path or bundled name)")
+    pt.add_argument("--controller", default="ABS", help="label of the controller to tune (default ABS)")
+    pt.add_argument("--horizon", type=float, default=3.0, help="seconds of the scenario per evaluation")
+    pt.add_argument("--seed", type=int, default=0, help="Harmony Search seed (recorded in the output)")
+    pt.add_argument("--hms", type=int, default=15, help="harmony memory size")
+    pt.add_argument("--iterations", type=int, default=105, help="improvisations")
+    pt.add_argument("--bound", action="append", default=[], metavar="GAIN=LO:HI",
+                    help="search box of one gain (repeatable; default: one decade around the config's gains)")
+    pt.add_argument("--out", default=None, help="write tuning.json here (a folder)")
+    pt.set_defaults(func=_tune)
     pg = sub.add_parser("optimize-gait", help="optimise a walking gait (p2us_pin.walker.optimize_gait)")
     pg.add_argument("config")
     pg.add_argument("--out", default=None)

@@ -114,3 +114,65 @@ def tune_gains(controller: str, nominal, plant, reference_fn, disturbance, bound
     gains = to_gains(res.x)
     return TuningResult(gains, res.f, float(m["itae"]), float(m["mean_dforce"]), res.history, res.evaluations,
                         int(seed), time.perf_counter() - t0, logs, evaluated)
+
+
+def default_bounds(gains: dict, fixed=("tau",), decades: float = 1.0) -> dict:
+    """A log-scale box of +-``decades`` around each positive scalar gain (``fixed`` names excluded)."""
+    out = {}
+    for k, g in gains.items():
+        if k in fixed:
+            continue
+        g = float(np.mean(g)) if np.ndim(g) else float(g)
+        if g > 0:
+            out[k] = (g / 10**decades, g * 10**decades)
+    return out
+
+
+def tune_scenario(config: dict | str, label: str, *, bounds: dict | None = None, horizon: float = 3.0,
+                  seed: int = 0, hms: int = 15, iterations: int = 105, du_weight: float = 1e-4,
+                  fixed=("tau",), start_from_config: bool = True) -> dict:
+    """Tune the controller ``label`` of a P2US-type scenario (a parsed TOML dict or a path).
+
+    The scenario's plant, reference and disturbance are used for the first ``horizon`` seconds;
+    gains are searched in log10 inside ``bounds`` (default: one decade either side of the config's
+    gains), the config's own gains form the first harmony. Returns a JSON-ready dict with the
+    settings (seed included), the evaluations, the wall time and the tuned gains.
+    """
+    import tomllib
+    from pathlib import Path
+
+    from .errors import ConfigError
+    from .study import build_scenario
+
+    if not isinstance(config, dict):
+        with open(Path(config), "rb") as fh:
+            config = tomllib.load(fh)
+    entries = [c for c in config.get("controllers", []) if c.get("label", c.get("name")) == label]
+    if not entries:
+        known = [c.get("label", c.get("name")) for c in config.get("controllers", [])]
+        raise ConfigError(f"no controller labelled '{label}' in the scenario (labels: {', '.join(known)})")
+    entry = entries[0]
+    from controllers.registry import CONTROLLERS
+
+    cls = CONTROLLERS[entry["name"].upper()]
+    gains = {**cls.GAINS, **entry.get("gains", {})}
+    bounds = dict(bounds) if bounds else default_bounds(gains, fixed)
+    bad = [k for k in bounds if k not in cls.GAINS]
+    if bad:
+        raise ConfigError(f"controller '{entry['name']}' has no gain '{bad[0]}' (gains: {', '.join(cls.GAINS)})")
+    fixed_vals = {k: v for k, v in gains.items() if k not in bounds}
+    t0 = time.perf_counter()
+    sc = build_scenario(config, duration=horizon)
+    hsa = {"hms": hms, "iterations": iterations, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.3, "bandwidth_min": 0.03}
+    init = [{k: float(np.mean(gains[k])) for k in bounds}] if start_from_config else None
+    r = tune_gains(entry["name"], sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, fixed=fixed_vals,
+                   sim={**sc.sim, "duration": horizon}, hsa=hsa, seed=seed, du_weight=du_weight,
+                   log_scale=tuple(bounds), init=init)
+    return {"scenario": config.get("scenario", {}).get("name", ""), "controller": entry["name"], "label": label,
+            "horizon_s": horizon, "seed": seed, "hsa": hsa, "bounds": {k: list(v) for k, v in bounds.items()},
+            "log_scale": list(r.log_scale), "du_weight": du_weight, "evaluations": r.evaluations,
+            "penalised": sum(1 for _, v in r.evaluated if v >= PENALTY),
+            "objective_start": r.evaluated[0][1] if start_from_config else None,
+            "objective": r.objective, "itae": r.itae, "mean_dforce": r.mean_dforce,
+            "wall_s": round(time.perf_counter() - t0, 2),
+            "gains": {k: float(f"{v:.6g}") if np.isscalar(v) else v for k, v in r.gains.items()}}
