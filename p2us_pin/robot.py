@@ -635,7 +635,12 @@ def workspace_check(robot: Robot, X: np.ndarray, cond_max: float = 50.0, h: floa
     """
     lim = robot.limbs()
     if lim is None:
-        raise NotImplementedError  # pragma: no cover - only closed-form robots are checked in batch
+        from .errors import P2usError
+
+        raise P2usError(
+            f"workspace_check needs a closed-form limb IK and robot '{robot.name}' has none "
+            "(recognised limbs: slider + rod, extensible leg); check poses one by one with full_inverse_kinematics"
+        )
     X = np.atleast_2d(np.asarray(X, float))
     N = len(X)
     qa = lim.inverse_kinematics_batch(X)
