@@ -434,29 +434,26 @@ class Robot:
     # ------------------------------------------------------------------------------- velocities
     def null_space(self, q: np.ndarray) -> np.ndarray:
         """S (nv x na) with v = S va for every loop-consistent velocity."""
-        Jc = self.constraint_jacobian(q)
-        return self._S_from(Jc)[0]
+        return self._null_space_from(self.constraint_jacobian(q), check=False)[0]
 
-    def _S_from(self, Jc: np.ndarray):
-        S = np.zeros((self.nv, self.na))
-        S[self.idx_va] = np.eye(self.na)
+    def _null_space_from(self, Jc: np.ndarray, check: bool = True):
+        """(S, Jd^-1) from the constraint Jacobian: S_a = I, S_d = -Jd^-1 Ja (least squares if the
+        rows are redundant). Raises :class:`SingularityError` when Jd loses rank or, with ``check``,
+        when its condition number exceeds ``singular_cond``."""
+        S = self._S0.copy()
         if self.nc == 0:
             return S, None
         Jd = Jc[:, self.idx_vd]
-        Ja = Jc[:, self.idx_va]
         if Jd.shape[0] == Jd.shape[1]:
-            try:
-                lu = np.linalg.solve(Jd, Ja)
-            except np.linalg.LinAlgError:
-                lu = None
-            if lu is None or not np.all(np.isfinite(lu)):
+            # LAPACK directly: half the cost of np.linalg.inv on these small matrices
+            lu, piv, info = lapack.dgetrf(Jd)
+            Jdi, info2 = lapack.dgetri(lu, piv)[:2] if info == 0 else (None, 1)
+            if info or info2 or not np.all(np.isfinite(Jdi)) or (check and not (_cond1(Jd, Jdi) < self.singular_cond)):
                 raise SingularityError(self._rank_message(Jd))
-            S[self.idx_vd] = -lu
-            return S, Jd
-        # redundant rows: least squares on the dependent block
-        X, *_ = np.linalg.lstsq(Jd, Ja, rcond=None)
-        S[self.idx_vd] = -X
-        return S, Jd
+        else:
+            Jdi = np.linalg.pinv(Jd)
+        S[self.idx_vd] = -Jdi @ Jc[:, self.idx_va]
+        return S, Jdi
 
     def _rank_message(self, Jd: np.ndarray) -> str:
         sv = np.linalg.svd(Jd, compute_uv=False)
@@ -480,19 +477,9 @@ class Robot:
         m, d = self.model, self.data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
         Jc, dJc = self._jacobians_from_data(True, v)
-        S = self._S0.copy()
+        S, Jdi = self._null_space_from(Jc, check)
         Sd = self._Sd0.copy()
         if self.nc:
-            Jd = Jc[:, self.idx_vd]
-            if Jd.shape[0] == Jd.shape[1]:
-                # LAPACK directly: half the cost of np.linalg.inv on these small matrices
-                lu, piv, info = lapack.dgetrf(Jd)
-                Jdi, info2 = lapack.dgetri(lu, piv)[:2] if info == 0 else (None, 1)
-                if info or info2 or (check and not (_cond1(Jd, Jdi) < self.singular_cond)):
-                    raise SingularityError(self._rank_message(Jd))
-            else:
-                Jdi = np.linalg.pinv(Jd)
-            S[self.idx_vd] = -Jdi @ Jc[:, self.idx_va]
             Sd[self.idx_vd] = -Jdi @ (dJc @ S)
         M = pin.crba(m, d, q)
         # pin 4 crba returns the full symmetric matrix
@@ -598,14 +585,6 @@ class Robot:
                 # one Newton step brings it to ~nr^2 (round-off); v onto ker J_c of this linearisation
                 return q, v - Jc.T @ x[:, 1], nr
         return q, v, nr  # pragma: no cover
-
-    def residual_after_dynamics(self) -> float:
-        """Largest loop opening [m] (rotation [rad] for welds) at the q of the last forward_dynamics call."""
-        cds = self.constraint_datas
-        if not len(cds):
-            return 0.0
-        e = np.array([cds[i].contact_placement_error.np for i in range(len(cds))])
-        return float(np.abs(e).max())
 
     def __repr__(self) -> str:
         return f"Robot('{self.name}', nq={self.nq}, nv={self.nv}, na={self.na}, loops={len(self.loops)})"
