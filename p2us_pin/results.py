@@ -74,13 +74,14 @@ def safe_label(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.\-]+", "_", label).strip("_") or "controller"
 
 
-def _jsonable(obj):
+def jsonable(obj):
+    """JSON-ready copy: numpy scalars/arrays to Python, NaN to null, +-inf to "inf"/"-inf", paths to str."""
     if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     if isinstance(obj, (np.floating,)):
         obj = float(obj)
     if isinstance(obj, (np.integer,)):
@@ -95,7 +96,7 @@ def _jsonable(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(_jsonable(data), indent=2) + "\n")
+    path.write_text(json.dumps(jsonable(data), indent=2) + "\n")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -175,7 +175,8 @@ def simulate(
     ia, iq = robot.idx_va, robot.idx_qa
     lo, hi = robot.qa_lower - 1e-9, robot.qa_upper + 1e-9
     has_limits = check_limits and np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)
-    _set_baumgarte(robot, baumgarte if integrator == "semi_implicit" else (0.0, 0.0))
+    if integrator == "semi_implicit":  # RK4 needs none; the robot's models are restored below
+        _set_baumgarte(robot, baumgarte)
 
     T = np.arange(n + 1) * dt
     Q = np.empty((n + 1, robot.nq))
@@ -229,83 +230,87 @@ def simulate(
     failure = None
     res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0  # exact at t = 0
     h = dt
-    for k in range(n + 1):
-        t = T[k]
-        Q[k], V[k] = q, v
-        last = k
-        qa, va = q[iq], v[ia]
-        # ---- checks (a NaN or inf anywhere makes the sum non-finite)
-        if not np.isfinite(q.sum() + v.sum()):
-            failure = diverged(t, "NaN in the state")
-            break
-        if has_limits and ((qa < lo).any() or (qa > hi).any()):
-            j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
-            failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
-                                  f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
-            break
-        # ---- control (zero-order hold)
-        ref = reference(t) if reference is not None else None
-        if ref is not None:
-            QR[k] = ref.qa
-            if ref.x is not None:
-                XR[k] = ref.x
-        if controller is not None and k % ctrl_every == 0:
-            state = State(t, q, v, qa.copy(), va.copy())
-            try:
-                terms = nominal.reduced_terms(q, v)
-            except Exception as exc:  # singular state: stop, keep the log
-                failure = f"simulation stopped at t = {t:.4f} s: {exc}"
+    try:
+        for k in range(n + 1):
+            t = T[k]
+            Q[k], V[k] = q, v
+            last = k
+            qa, va = q[iq], v[ia]
+            # ---- checks (a NaN or inf anywhere makes the sum non-finite)
+            if not np.isfinite(q.sum() + v.sum()):
+                failure = diverged(t, "NaN in the state")
                 break
-            tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-            if not np.isfinite(tau_a.sum()):
-                failure = diverged(t, "the controller returned a non-finite effort")
+            if has_limits and ((qa < lo).any() or (qa > hi).any()):
+                j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
+                failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
+                                      f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
                 break
-        TAU[k] = tau_a
-        d1 = None
-        if disturbance is not None:
-            d1 = DIST[k] = disturbance(t, qa, va)
-        if k == n:
-            RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
-            if RES[k] > residual_tol:
-                failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
-            break
-        # ---- integrate one step
-        if integrator == "rk4":
-            RES[k] = res
-            if res > residual_tol:
-                failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+            # ---- control (zero-order hold)
+            ref = reference(t) if reference is not None else None
+            if ref is not None:
+                QR[k] = ref.qa
+                if ref.x is not None:
+                    XR[k] = ref.x
+            if controller is not None and k % ctrl_every == 0:
+                state = State(t, q, v, qa.copy(), va.copy())
+                try:
+                    terms = nominal.reduced_terms(q, v)
+                except Exception as exc:  # singular state: stop, keep the log
+                    failure = f"simulation stopped at t = {t:.4f} s: {exc}"
+                    break
+                tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
+                if not np.isfinite(tau_a.sum()):
+                    failure = diverged(t, "the controller returned a non-finite effort")
+                    break
+            TAU[k] = tau_a
+            d1 = None
+            if disturbance is not None:
+                d1 = DIST[k] = disturbance(t, qa, va)
+            if k == n:
+                RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+                if RES[k] > residual_tol:
+                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                 break
-            a1 = accel(t, q, v, d1)
-            # Runge-Kutta-Munthe-Kaas: stages in the local chart q = q_k (+) xi, with
-            # xi' = dIntegrate(q_k, xi)^-1 v, so the scheme stays 4th order on Lie-group joints
-            v2 = v + 0.5 * h * a1
-            xi2 = 0.5 * h * v
-            a2 = accel(t + 0.5 * h, pin.integrate(m, q, xi2), v2)
-            k2 = chart_rate(q, xi2, v2)
-            v3 = v + 0.5 * h * a2
-            xi3 = 0.5 * h * k2
-            a3 = accel(t + 0.5 * h, pin.integrate(m, q, xi3), v3)
-            k3 = chart_rate(q, xi3, v3)
-            v4 = v + h * a3
-            xi4 = h * k3
-            a4 = accel(t + h, pin.integrate(m, q, xi4), v4)
-            k4 = chart_rate(q, xi4, v4)
-            q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (k2 + k3) + k4))
-            v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
-            # res: residual of the RK4 result before its projection, an upper bound of the projected
-            # state's residual (one Newton step from res leaves ~res^2)
-            q, v, res = robot.project(q, v)
-        else:
-            RES[k] = res
-            if res > residual_tol:
-                failure = diverged(t, f"loop-closure residual {res:.3g} m exceeds {residual_tol:g} m")
-                break
-            a = accel(t, q, v, d1)
-            v = v + dt * a
-            q = pin.integrate(m, q, dt * v)
-            res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
-        if bar is not None:
-            bar.update(1)
+            # ---- integrate one step
+            if integrator == "rk4":
+                RES[k] = res
+                if res > residual_tol:
+                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+                    break
+                a1 = accel(t, q, v, d1)
+                # Runge-Kutta-Munthe-Kaas: stages in the local chart q = q_k (+) xi, with
+                # xi' = dIntegrate(q_k, xi)^-1 v, so the scheme stays 4th order on Lie-group joints
+                v2 = v + 0.5 * h * a1
+                xi2 = 0.5 * h * v
+                a2 = accel(t + 0.5 * h, pin.integrate(m, q, xi2), v2)
+                k2 = chart_rate(q, xi2, v2)
+                v3 = v + 0.5 * h * a2
+                xi3 = 0.5 * h * k2
+                a3 = accel(t + 0.5 * h, pin.integrate(m, q, xi3), v3)
+                k3 = chart_rate(q, xi3, v3)
+                v4 = v + h * a3
+                xi4 = h * k3
+                a4 = accel(t + h, pin.integrate(m, q, xi4), v4)
+                k4 = chart_rate(q, xi4, v4)
+                q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (k2 + k3) + k4))
+                v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+                # res: residual of the RK4 result before its projection, an upper bound of the projected
+                # state's residual (one Newton step from res leaves ~res^2)
+                q, v, res = robot.project(q, v)
+            else:
+                RES[k] = res
+                if res > residual_tol:
+                    failure = diverged(t, f"loop-closure residual {res:.3g} m exceeds {residual_tol:g} m")
+                    break
+                a = accel(t, q, v, d1)
+                v = v + dt * a
+                q = pin.integrate(m, q, dt * v)
+                res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if integrator == "semi_implicit":
+            _set_baumgarte(robot, (0.0, 0.0))
     wall = time.perf_counter() - t0
     if bar is not None:
         bar.close()

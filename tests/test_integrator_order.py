@@ -40,3 +40,15 @@ def test_rk4_is_fourth_order_on_a_free_body(tmp_path):
     assert order > 3.5, f"angular-momentum error order {order:.2f} (errors {e1:.3g}, {e2:.3g})"
     assert e2 < 1e-9
     assert k2 < 1e-11
+
+
+def test_semi_implicit_run_leaves_the_robot_without_baumgarte():
+    """The Baumgarte gains of a semi-implicit run must not leak into later dynamics calls."""
+    robot = pp.load_robot("p2us")
+    q = robot.assemble([0.07, 0.09, 0.08])
+    q_off = pin.integrate(robot.model, q, 1e-4 * np.ones(robot.nv))  # slightly off the loops
+    v = np.zeros(robot.nv)
+    before = robot.forward_dynamics(q_off, v, np.zeros(3)).copy()
+    pp.simulate(robot, None, duration=0.02, dt=1e-3, q0=q, integrator="semi_implicit", baumgarte=(400.0, 40.0))
+    after = robot.forward_dynamics(q_off, v, np.zeros(3))
+    np.testing.assert_allclose(after, before, rtol=1e-12, atol=1e-12)

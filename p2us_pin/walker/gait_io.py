@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..results import jsonable
 
 
 # --- config helpers ---------------------------------------------------------------------------------
@@ -186,7 +187,7 @@ def optimize_gait(config_path, out: Path | None = None) -> dict:
             summary[k] = res[k]
         summary["domains"] = [d.name for d in prob.col.domains]
         mu = spec.mu
-    summary = _jsonable(summary)
+    summary = jsonable(summary)
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -226,22 +227,6 @@ def walker_spec(cfg, method):
         method=method,
         torque_scale=get(cfg, "gait.torque_scale", d.torque_scale, float, lo=0.01, hi=10.0),
     )
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating,)):
-        return float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    return x
 
 
 def save_trajectory(path, tr, w, model):

@@ -18,7 +18,8 @@ import pinocchio as pin
 from .contact_sim import POINTS, WalkerPlant
 from .gait import ACTUATED, actuation_matrix
 from ..errors import ConfigError
-from .gait_io import _jsonable, check_unknown_keys, get, load_toml, load_trajectory, scene_options, write_motion_scene
+from ..results import jsonable
+from .gait_io import check_unknown_keys, get, load_toml, load_trajectory, scene_options, write_motion_scene
 from .model import PinDynamics, joint_index, walker_model, walker_relabel
 from controllers.walker_qp import WalkerQP
 
@@ -287,7 +288,7 @@ def run_walk(config_path, out: Path | str | None = None, write: bool = True) -> 
     res.pop("_touchdowns", None)
     if push_max > 0 and not res["fell"]:
         res["push"] = push_search(tr, push_steps, push_dur, push_max, push_iters, mu, dt, kp, kd, w_pitch)
-    res = _jsonable(res)
+    res = jsonable(res)
     if write:
         (out / "metrics.json").write_text(json.dumps(res, indent=2))
         if log and plots:
