@@ -21,7 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from p2us_pin.walker import optimize_gait, run_walk  # noqa: E402
+from p2us_pin.families.walker import optimize_gait, run_walk  # noqa: E402
 
 KELLY = ["kelly5_trap25", "kelly5_trap100", "kelly5_hs12", "kelly5_hs25", "kelly5_hs50"]
 
@@ -49,7 +49,7 @@ def main(argv=None):
         print(f"{name:16s} {row['method']:14s} {row['N']:4d} {row['objective']:12.4f} {row['iterations']:5d} "
               f"{row['wall_s_best']:8.3f} {row['build_s']:8.3f} {row['max_local_error']:13.3e}")
     # Hermite-Simpson compressed (no config of its own): same problem as kelly5_hs25
-    from p2us_pin.walker.kelly5 import Kelly5Problem
+    from p2us_pin.families.walker.kelly5 import Kelly5Problem
     t0 = time.perf_counter()
     pc = Kelly5Problem("hs_compressed", 25)
     build = time.perf_counter() - t0
@@ -72,8 +72,8 @@ def main(argv=None):
     if not a.skip_walk:
         w = run_walk(ROOT / "configs" / "walker_walk.toml", out / "walker_walk")
         # real-time factor is sensitive to other jobs on this shared 2-core machine: best of --repeat walks
-        from p2us_pin.walker.gait_io import load_trajectory
-        from p2us_pin.walker.walk import simulate
+        from p2us_pin.families.walker.gait_io import load_trajectory
+        from p2us_pin.families.walker.walk import simulate
         tr = load_trajectory(out / "walker_gait" / "trajectory.npz")
         rts = [simulate(tr, n_steps=20)["real_time_factor"] for _ in range(a.repeat)]
         w["real_time_factor_runs"] = rts

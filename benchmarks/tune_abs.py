@@ -21,7 +21,7 @@ import json
 import tomllib
 from pathlib import Path
 
-from p2us_pin.tuning import tune_scenario
+from p2us_pin.core.tuning import tune_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 #: generous search box, gain units as in controllers/abs.py (zeta kg^2/s^2, lam/eps/b 1/s, gamma m/s)

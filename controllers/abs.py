@@ -22,8 +22,10 @@ import numpy as np
 
 from ._gains import as_list, parse_gains
 from .base import Controller
+from .registry import register
 
 
+@register
 class AdaptiveBacksteppingSM(Controller):
     name = "ABS"
     GAINS = {"zeta": 0.0512, "lam": 3.2843, "eps": 2.9827, "b": 1.9789, "gamma": 1.1258, "tau": 0.01}

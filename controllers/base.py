@@ -10,9 +10,19 @@ A controller receives, at every control tick:
   ``xd = J va``) and ``Jdot``;
 * ``ref`` — desired motion: actuated ``qa``, ``va``, ``aa`` and task-space ``x``, ``xd``, ``xdd``;
 
-and returns the actuator efforts ``tau_a`` (na,) [N or N m]. Controllers with internal state
-(integrals, adaptive estimates) integrate it themselves, once per call, with the time elapsed
-since the previous call; ``reset()`` clears it.
+and returns its command: by default the actuator efforts ``tau_a`` (na,) [N or N m]. Controllers
+with internal state (integrals, adaptive estimates) integrate it themselves, once per call, with the
+time elapsed since the previous call; ``reset()`` clears it.
+
+A controller declares what it consumes and what it commands (class attributes):
+
+* ``consumes`` — ``"reduced"`` (:class:`p2us_pin.core.terms.ReducedTerms` of its nominal model at the
+  measured state), ``"full"`` (:class:`p2us_pin.core.terms.FullTerms`: full-coordinate M, h and the
+  Jacobians of the active contacts), or ``"none"`` (no model terms: kinematic or output-feedback laws;
+  ``terms`` is None);
+* ``commands`` — ``"effort"`` (actuator efforts), ``"velocity"`` (independent velocities of a
+  kinematic plant), ``"valve"`` (servo-valve commands), ... matched against the plant's actuation
+  model (:mod:`p2us_pin.core.actuation`).
 
 Controllers never import pinocchio: everything model-based comes in through ``terms``.
 """
@@ -38,6 +48,12 @@ class Controller(ABC):
 
     #: short name used in tables and configs
     name: str = "controller"
+    #: what the simulator hands over as ``terms`` ("reduced", "full" or "none")
+    consumes: str = "reduced"
+    #: what the returned array is ("effort", "velocity", "valve", ...)
+    commands: str = "effort"
+    #: default gains (name -> value); the config's ``[controllers.gains]`` keys are checked against it
+    GAINS: dict = {}
 
     def __init__(self) -> None:
         self._t_prev: float | None = None

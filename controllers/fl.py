@@ -13,8 +13,10 @@ from __future__ import annotations
 
 from ._gains import as_list, parse_gains
 from .base import Controller
+from .registry import register
 
 
+@register
 class FeedbackLinearization(Controller):
     name = "FL"
     GAINS = {"kp": 127.3752, "kd": 4.9863}

@@ -12,8 +12,10 @@ import numpy as np
 
 from ._gains import as_list, parse_gains
 from .base import Controller
+from .registry import register
 
 
+@register
 class PID(Controller):
     name = "PID"
     GAINS = {"kp": 2000.0, "kd": 80.0, "ki": 10000.0, "gravity": 1.0}
@@ -43,6 +45,7 @@ class PID(Controller):
         return as_list(self.gains)
 
 
+@register
 class PD(PID):
     name = "PD"
     GAINS = {"kp": 2000.0, "kd": 80.0, "gravity": 1.0}

@@ -17,8 +17,10 @@ import numpy as np
 
 from ._gains import as_list, parse_gains
 from .base import Controller
+from .registry import register
 
 
+@register
 class SlidingMode(Controller):
     name = "SM"
     GAINS = {"lam": 3.2843, "b": 1.9789, "tau": 0.01}

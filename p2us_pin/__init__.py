@@ -1,16 +1,56 @@
-"""p2us-pin: closed-loop robots from URDF, Pinocchio constrained dynamics, controllers and studies."""
+"""p2us-pin: constrained robots from URDF, Pinocchio dynamics, controllers, studies and scenes.
 
-from .errors import P2usError
-from .robot import ReducedTerms, Robot, load_robot
+The public API (names resolved on first use, so ``import p2us_pin.controllers`` stays light):
 
-__all__ = ["P2usError", "ReducedTerms", "Robot", "load_robot"]
+* models: :func:`load_robot`, :class:`Robot`, :class:`ReducedTerms`, :class:`FullTerms`;
+* simulation: :func:`simulate`, :class:`State`, :class:`Reference`, :class:`SimulationLog`,
+  :class:`JointSpring`;
+* scenarios: :func:`run`, :func:`run_one`, :func:`load_results`, :class:`Results`, :func:`tune`,
+  :func:`load_config`, :func:`list_registered`;
+* errors: :class:`P2usError` and its subclasses (:class:`ConfigError`, :class:`SimulationDiverged`, ...).
+"""
+
+from __future__ import annotations
+
+import importlib
+
 __version__ = "0.1.0"
 
-from .simulate import JointSpring, Reference, SimulationLog, State, simulate  # noqa: E402
+_LAZY = {
+    "load_robot": "p2us_pin.core.loading",
+    "Robot": "p2us_pin.core.robot",
+    "ReducedTerms": "p2us_pin.core.terms",
+    "FullTerms": "p2us_pin.core.terms",
+    "simulate": "p2us_pin.core.simulate",
+    "State": "p2us_pin.core.simulate",
+    "Reference": "p2us_pin.core.simulate",
+    "SimulationLog": "p2us_pin.core.simulate",
+    "JointSpring": "p2us_pin.core.simulate",
+    "Results": "p2us_pin.core.results",
+    "load_results": "p2us_pin.core.results",
+    "run": "p2us_pin.api",
+    "run_one": "p2us_pin.api",
+    "tune": "p2us_pin.api",
+    "load_config": "p2us_pin.api",
+    "list_registered": "p2us_pin.api",
+    "RunSpec": "p2us_pin.api",
+}
+_ERRORS = ("P2usError", "URDFError", "LoopError", "ActuationError", "InertiaError", "AssemblyError",
+           "UnreachableError", "SingularityError", "ConfigError", "SimulationDiverged")
+for _e in _ERRORS:
+    _LAZY[_e] = "p2us_pin.core.errors"
 
-__all__ += ["JointSpring", "Reference", "SimulationLog", "State", "simulate"]
+__all__ = sorted(_LAZY)
 
-from .results import Results, load_results  # noqa: E402
-from .runner import run  # noqa: E402
 
-__all__ += ["Results", "load_results", "run"]
+def __getattr__(name: str):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'p2us_pin' has no attribute '{name}'")
+    val = getattr(importlib.import_module(mod), name)
+    globals()[name] = val
+    return val
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

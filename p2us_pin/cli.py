@@ -1,7 +1,7 @@
-"""The ``p2us-pin`` command line. Every command is one call of the Python API.
+"""The ``p2us-pin`` command line. Every command is one call of the Python API (:mod:`p2us_pin.api`).
 
 Commands: ``run [CONFIG] [--out DIR]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``,
-``plan CONFIG``, ``info URDF``, ``optimize-gait CONFIG``.
+``plan CONFIG``, ``info URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``.
 Exit codes: 0 success, 2 bad input or a diverged simulation (one-line message on stderr, no
 traceback), 1 internal failure.
 """
@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, P2usError, SimulationDiverged
+from .core.errors import ConfigError, P2usError, SimulationDiverged
 
 
 def _info(args) -> int:
-    from .robot import load_robot, workspace_check
+    from .core.loading import load_robot
 
     robot = load_robot(args.urdf)
     summary = robot_summary(robot, samples=args.samples)
@@ -79,7 +79,7 @@ def robot_summary(robot, samples: int = 200, seed: int = 0) -> dict:
 
 
 def _config_arg(value: str | None) -> Path:
-    from .config import DEFAULT_CONFIG, bundled_config_path
+    from .core.config.bundled import DEFAULT_CONFIG, bundled_config_path
 
     if value is None:
         p = bundled_config_path(DEFAULT_CONFIG)
@@ -95,21 +95,20 @@ def _config_arg(value: str | None) -> Path:
 
 
 def _run(args) -> int:
-    from .config import read_toml, scenario_kind, validate_config
-    from .runner import execute, run_walker
+    from . import api
+    from .core.config.base import read_toml
+    from .core.pipeline import execute
 
     path = _config_arg(args.config)
-    raw = read_toml(path)
-    if scenario_kind(raw) == "walker_walk":
-        out = run_walker(path, args.out)
-        print(json.dumps(out, indent=2, default=str))
-        return 0
-    cfg = validate_config(raw, source=path)
+    cfg = api.validate_config(read_toml(path), source=path)
     if not args.quiet:
-        print(f"scenario {cfg.scenario.name}: {len(cfg.controllers)} controller(s), {cfg.simulation.duration:g} s "
-              f"({path})", file=sys.stderr)
+        n = len(getattr(cfg, "controllers", []) or [])
+        what = f"{n} controller(s), " if n else ""
+        dur = getattr(getattr(cfg, "simulation", None), "duration", None)
+        print(f"scenario {cfg.scenario.name} ({cfg.scenario.kind}): {what}"
+              f"{'' if dur is None else f'{dur:g} s '}({path})", file=sys.stderr)
     res = execute(cfg, args.out, write=True, progress=not args.quiet)
-    print(res.table)
+    print(res.table if res.table else json.dumps(res.metrics, indent=2, default=str))
     print(f"\nresults: {res.out}")
     if res.failures:
         lab, msg = next(iter(res.failures.items()))
@@ -120,7 +119,7 @@ def _run(args) -> int:
 
 def _scene_inputs_from_results(res):
     """(robot, logs, extras) to redraw a saved run."""
-    from .robot import load_robot
+    from .core.loading import load_robot
 
     cfg = res.config
     robot = load_robot(cfg.get("robot", {}).get("urdf", "p2us"))
@@ -133,8 +132,8 @@ def _scene_inputs_from_results(res):
 
 
 def _export(args) -> int:
-    from .results import load_results
-    from .scene import scene_html
+    from .core.results import load_results
+    from .core.scene import scene_html
 
     res = load_results(args.results_dir)
     robot, logs, extras = _scene_inputs_from_results(res)
@@ -149,16 +148,16 @@ def _export(args) -> int:
 def _view(args) -> int:
     import time
 
-    from .scene import close_visualizer, live_view
+    from .core.scene import close_visualizer, live_view
 
     target = Path(args.target)
     if target.is_dir():
-        from .results import load_results
+        from .core.results import load_results
 
         robot, logs, extras = _scene_inputs_from_results(load_results(target))
     else:
-        from .config import load_config
-        from .runner import execute
+        from .api import load_config
+        from .core.pipeline import execute
 
         cfg = load_config(_config_arg(args.target))
         res = execute(cfg, None, write=False, progress=not args.quiet)
@@ -180,16 +179,9 @@ def _view(args) -> int:
 
 
 def _tune(args) -> int:
-    from pathlib import Path
+    from .api import load_config, tune
 
-    from .config import bundled_config_path, read_toml
-    from .errors import ConfigError
-    from .tuning import tune_scenario
-
-    path = Path(args.config)
-    if not path.is_file() and bundled_config_path(args.config) is not None:
-        path = bundled_config_path(args.config)
-    cfg = read_toml(path)
+    cfg = load_config(_config_arg(args.config))
     bounds = {}
     for b in args.bound:
         try:
@@ -201,9 +193,11 @@ def _tune(args) -> int:
             raise ConfigError(f"--bound {b!r}: need 0 < LO < HI (gains are searched in log scale)")
         bounds[name] = (lo, hi)
     try:
-        out = tune_scenario(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
-                            hms=args.hms, iterations=args.iterations)
+        out = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
+                   hms=args.hms, iterations=args.iterations)
     except ValueError as exc:  # bad gain names or values reported by the controller registry
+        if isinstance(exc, P2usError):
+            raise
         raise ConfigError(str(exc)) from None
     text = json.dumps(out, indent=2)
     print(text)
@@ -215,43 +209,61 @@ def _tune(args) -> int:
 
 
 def _plan(args) -> int:
-    from .config import load_config
-    from .robot import load_robot
-    from .runner import build_trajectory, scene_extras
+    from .api import load_config
+    from .core.loading import load_robot
+    from .core.tracking import plan, scene_extras
 
-    cfg = load_config(_config_arg(args.config), check_controllers=False)
+    cfg = load_config(_config_arg(args.config), check=False)
+    if not hasattr(cfg, "reference"):
+        raise ConfigError(f"plan: scenario kind '{cfg.scenario.kind}' has no [reference] to plan")
     nominal = load_robot(cfg.robot.urdf)
-    traj, plan = build_trajectory(cfg, nominal, progress=not args.quiet)
-    if plan is None:
-        plan = {"kind": "spline", "points": np.asarray(traj.points).tolist(), "times": np.asarray(traj.times).tolist(),
-                "length": float(traj.length()) if hasattr(traj, "length") else None}
+    res, summary = plan(cfg, nominal, progress=not args.quiet)
     print(f"reference  {cfg.reference.kind}, {cfg.reference.duration:g} s")
     for k in ("cost", "length", "collision", "wall_s"):
-        if plan.get(k) is not None:
-            print(f"{k:<10} {plan[k]:.6g}")
-    print("points     " + json.dumps(np.round(np.asarray(plan["points"]), 5).tolist()))
+        if summary.get(k) is not None:
+            print(f"{k:<10} {summary[k]:.6g}")
+    print("points     " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
     if args.out:
-        from .plots import plot_path
-        from .results import write_json
+        from .core.plots import plot_path
+        from .core.results import write_json
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        write_json(out / "plan.json", plan)
-        plot_path({}, scene_extras(cfg, traj, plan if "cost" in plan else None), out / "path.png")
+        write_json(out / "plan.json", summary)
+        plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
         print(f"written    {out / 'plan.json'}, {out / 'path.png'}")
     return 0
 
 
 def _optimize_gait(args) -> int:
-    from .runner import optimize_gait
+    from .families.walker import optimize_gait
 
-    out = optimize_gait(args.config, args.out)
+    p = _config_arg(args.config)
+    out = optimize_gait(p, args.out)
     print(json.dumps(out, indent=2, default=str))
     return 0
 
 
+def _list(args) -> int:
+    from .api import list_registered
+
+    reg = list_registered()
+    if args.json:
+        print(json.dumps(reg, indent=2))
+        return 0
+    for key, val in reg.items():
+        items = [f"{k} ({v})" for k, v in val.items()] if isinstance(val, dict) else list(val)
+        print(f"{key.replace('_', ' ')}:")
+        for it in items:
+            print(f"  {it}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="p2us-pin", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"p2us-pin {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     pi = sub.add_parser("info", help="print a model summary of a URDF (path or bundled name)")
     pi.add_argument("urdf")
@@ -295,10 +307,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="search box of one gain (repeatable; default: one decade around the config's gains)")
     pt.add_argument("--out", default=None, help="write tuning.json here (a folder)")
     pt.set_defaults(func=_tune)
-    pg = sub.add_parser("optimize-gait", help="optimise a walking gait (p2us_pin.walker.optimize_gait)")
-    pg.add_argument("config")
-    pg.add_argument("--out", default=None)
+    pg = sub.add_parser("optimize-gait", help="optimise a walking gait (direct collocation, IPOPT)")
+    pg.add_argument("config", help="gait config (path or bundled name)")
+    pg.add_argument("--out", default=None, help="folder for gait.json, trajectory.npz, plots and scene")
     pg.set_defaults(func=_optimize_gait)
+    pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
+    pl.add_argument("--json", action="store_true", help="machine-readable output")
+    pl.set_defaults(func=_list)
     return p
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from p2us_pin.cli import main
-from p2us_pin.config import dumps_toml
+from p2us_pin.core.config import dumps_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,12 +115,12 @@ def test_diverged_run_exits_2_and_keeps_partial_logs(tmp_path):
 
 
 def test_internal_failure_exits_1(tmp_path, monkeypatch, capsys):
-    import p2us_pin.runner as runner
+    import p2us_pin.core.pipeline as pipeline
 
     def boom(*a, **k):
         raise RuntimeError("bug")
 
-    monkeypatch.setattr(runner, "execute", boom)
+    monkeypatch.setattr(pipeline, "execute", boom)
     assert main(["run", str(write(tmp_path, SHORT)), "--quiet"]) == 1
     assert "internal error: RuntimeError: bug" in capsys.readouterr().err
 
@@ -156,29 +156,33 @@ def test_info_still_works(capsys):
     assert s["na"] == 3 and s["loops"] > 0
 
 
-def test_walker_configs_dispatch_to_run_walk(tmp_path, monkeypatch, capsys):
-    import p2us_pin.walker as walker
+def test_walker_configs_run_through_the_pipeline(tmp_path, monkeypatch, capsys):
+    import p2us_pin.families.walker.walk as walk
 
     seen = {}
 
-    def fake_run_walk(config_path, out=None):  # stand-in: records the call
-        seen["args"] = (config_path, out)
-        return {"steps": 3}
+    def fake_walk(cfg):  # stand-in for the walk: records the validated config
+        seen["steps"] = cfg.walk.steps
+        return {"steps": 3, "fell": False}, None
 
-    monkeypatch.setattr(walker, "run_walk", fake_run_walk)
+    monkeypatch.setattr(walk, "walk_from_config", fake_walk)
     cfg = tmp_path / "w.toml"
-    cfg.write_text('[scenario]\nkind = "walker_walk"\n[walk]\nsteps = 3\n')
+    cfg.write_text('[scenario]\nkind = "walker_walk"\nname = "w"\n[walk]\nsteps = 3\n')
     assert main(["run", str(cfg), "--out", str(tmp_path / "w")]) == 0
-    assert seen["args"] == (str(cfg), str(tmp_path / "w"))
-    assert json.loads(capsys.readouterr().out) == {"steps": 3}
-
-    monkeypatch.delattr(walker, "run_walk")
+    assert seen["steps"] == 3
+    out = capsys.readouterr().out
+    assert json.loads(out.split("\nresults:")[0])["steps"] == 3
+    assert json.loads((tmp_path / "w" / "metrics.json").read_text())["steps"] == 3
+    assert (tmp_path / "w" / "config.toml").is_file()
+    # the walker's tables are on the shared config system: did-you-mean, exit 2
+    cfg.write_text('[scenario]\nkind = "walker_walk"\nname = "w"\n[walk]\nstesp = 3\n')
     assert main(["run", str(cfg)]) == 2
-    assert "run_walk is not available" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "walk.stesp: unknown key; did you mean 'steps'?" in err and len(err.strip().splitlines()) == 1
 
 
 def test_optimize_gait_calls_the_walker(tmp_path, monkeypatch, capsys):
-    import p2us_pin.walker as walker
+    import p2us_pin.families.walker as walker
 
     monkeypatch.setattr(walker, "optimize_gait", lambda c, o=None: {"config": c, "out": o, "cost": 1.5})
     cfg = tmp_path / "g.toml"

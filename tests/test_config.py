@@ -9,15 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from p2us_pin.config import (
-    ScenarioConfig,
-    dumps_toml,
-    list_bundled_configs,
-    load_config,
-    scenario_kind,
-    validate_config,
-)
-from p2us_pin.errors import ConfigError
+from p2us_pin.api import load_config, validate_config
+from p2us_pin.core.config import dumps_toml, list_bundled_configs
+from p2us_pin.core.kinds import kind_of as scenario_kind
+from p2us_pin.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,12 +47,13 @@ def error_of(raw, source=None) -> str:
 
 def test_valid_config_fills_defaults_and_records_seeds():
     cfg = validate_config(copy.deepcopy(BASE))
-    assert isinstance(cfg, ScenarioConfig)
+    assert cfg.scenario.kind == "tracking" and hasattr(cfg, "reference")
     assert cfg.simulation.control_dt == 0.002 and cfg.simulation.integrator == "rk4"
     assert cfg.disturbance.kind == "none" and cfg.study is None
     assert cfg.reference.times == [0.0, 1.0]  # filled from duration
     assert cfg.reference.start == [-0.02, -0.02, -0.3] and cfg.reference.goal == [0.02, 0.02, -0.3]
-    assert cfg.reference.hsa.seed == 4  # unset HSA seed = the master seed, written out
+    hsa = validate_config(cfg_with(reference={"kind": "hsa", "start": [-0.05, -0.05, -0.3], "goal": [0.05, 0.05, -0.3]}))
+    assert hsa.reference.hsa.seed == 4  # unset HSA seed = the master seed, written out
     assert cfg.controllers[1].display == "ABS"
 
 
@@ -76,8 +72,11 @@ def test_unknown_key_gets_did_you_mean_at_every_level():
     raw["refrence"] = raw.pop("reference")
     msg = error_of(raw)
     assert "refrence" in msg and "did you mean 'reference'" in msg
-    raw = cfg_with(reference__hsa={"hmrc": 0.9})
+    raw = cfg_with(reference={"kind": "hsa", "start": [-0.05, -0.05, -0.3], "goal": [0.05, 0.05, -0.3],
+                              "hsa": {"hmrc": 0.9}})
     assert "reference.hsa.hmrc" in error_of(raw) and "'hmcr'" in error_of(raw)
+    raw = cfg_with(reference__hsa={"hms": 9})  # a spline reference has no [reference.hsa]
+    assert "reference.hsa: unknown key" in error_of(raw)
     raw = cfg_with(controllers__0__gain={"kp": 1.0})
     assert "controllers[0].gain: unknown key; did you mean 'gains'?" in error_of(raw)
 

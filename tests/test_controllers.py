@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from controllers.registry import CONTROLLERS, make_controller
+from p2us_pin.controllers.registry import CONTROLLERS, make_controller
 
 M = np.array([[1.4, -0.2, -0.1], [-0.2, 1.5, -0.15], [-0.1, -0.15, 1.3]])  # SPD test inertia [kg]
 G = np.array([-7.0, -7.4, -6.8])  # N

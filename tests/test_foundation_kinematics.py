@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import p2us_pin as pp
-from p2us_pin.robot import workspace_check
+from p2us_pin.core.workspace import workspace_check
 
 SEED = 11
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,9 +11,9 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import p2us_pin as pp
-from p2us_pin.config import dumps_toml
-from p2us_pin.errors import ConfigError, SimulationDiverged
-from p2us_pin.results import read_timeseries, write_timeseries
+from p2us_pin.core.config import dumps_toml
+from p2us_pin.core.errors import ConfigError, SimulationDiverged
+from p2us_pin.core.results import read_timeseries, write_timeseries
 
 POINTS = [[-0.03, -0.02, -0.30], [0.0, 0.015, -0.30], [0.03, 0.02, -0.30]]
 T = 0.4
@@ -93,7 +93,7 @@ def test_controllers_see_the_same_disturbance(result):
 def test_plant_uncertainty_is_applied_and_recorded(result):
     f = np.array(result.metrics["plant"]["inertia_factors"])
     assert np.all((f >= 0.8 - 1e-12) & (f <= 1.2 + 1e-12)) and np.ptp(f) > 0.05
-    from p2us_pin.uncertainty import perturbed_plant
+    from p2us_pin.core.uncertainty import perturbed_plant
 
     _, f2 = perturbed_plant(pp.load_robot("p2us"), 0.2, 5)
     np.testing.assert_allclose(f, f2)
@@ -113,7 +113,8 @@ def test_load_results_gives_the_same_object_back(result):
 def test_resolved_config_reproduces_the_run(result, tmp_path):
     cfg = tomllib.loads((result.out / "config.toml").read_text())
     assert cfg["robot"]["uncertainty_seed"] == 5 and cfg["scenario"]["seed"] == 2
-    assert cfg["reference"]["hsa"]["seed"] == 2  # seeds written out even when defaulted
+    if cfg["reference"]["kind"] == "hsa":
+        assert cfg["reference"]["hsa"]["seed"] == 2  # seeds written out even when defaulted
     cfg["outputs"].update({"plots": False, "scene": False, "report": False})
     p = tmp_path / "again.toml"
     p.write_text(dumps_toml(cfg))

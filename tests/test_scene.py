@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import p2us_pin as pp
-from p2us_pin.scene import _CYL_FIX, close_visualizer, frame_times, live_view, meshcat_server, populate, robot_visuals, scene_html
+from p2us_pin.core.scene import _CYL_FIX, close_visualizer, frame_times, live_view, meshcat_server, populate, robot_visuals, scene_html
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,9 +25,9 @@ def robot():
 @pytest.fixture(scope="module")
 def logs(robot):
     """Two short passive-free runs: a PD hold and a PD tracking a small spline (0.3 s)."""
-    from controllers.registry import make_controller
-    from p2us_pin.study import run_comparison
-    from p2us_pin.trajectory import TaskTrajectory, actuated_reference
+    from p2us_pin.controllers.registry import make_controller
+    from p2us_pin.core.tracking import run_comparison
+    from p2us_pin.core.trajectory import TaskTrajectory, actuated_reference
 
     tr = TaskTrajectory(np.array([[-0.04, -0.03, -0.30], [0.04, 0.03, -0.30]]), np.array([0.0, 0.3]))
     ref = actuated_reference(robot, tr, dt=1e-3, duration=0.3)

@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.base import Controller
-from p2us_pin.paper import PAPER, format_table, paper_table
-from p2us_pin.study import build_scenario, run_comparison, run_scenario, uncertainty_sweep
+from p2us_pin.controllers.base import Controller
+from p2us_pin.families.p2us.paper import PAPER, format_table, paper_table
+from p2us_pin.api import execute, validate_config
+from p2us_pin.core.tracking import build_scenario, run_comparison
 
 CFG = Path(__file__).resolve().parents[1] / "configs"
 SCENARIOS = ["p2us_maneuver1", "p2us_maneuver2", "p2us_lumped_maneuver1", "p2us_lumped_maneuver2"]
@@ -23,6 +24,16 @@ ORDERED = ("rms", "itae", "iase", "itase")
 def load(name):
     with open(CFG / f"{name}.toml", "rb") as f:
         return tomllib.load(f)
+
+
+def run_scenario(sc, progress=False):
+    return run_comparison(sc.plant, sc.nominal, sc.controllers, sc.reference, sc.disturbance, sc.sim, progress)
+
+
+def uncertainty_sweep(raw, levels, seeds):
+    """The [study] of a scenario through the run pipeline (every level x seed x controller a run spec)."""
+    raw = {**raw, "study": {"kind": "uncertainty_sweep", "levels": list(levels), "seeds": list(seeds)}}
+    return execute(validate_config(raw, source=CFG / "p2us_uncertainty.toml"), write=False).metrics["sweep"]
 
 
 def check_ordering(res):
@@ -51,7 +62,7 @@ def test_ordering_short(name):
 def test_ordering_full(name):
     res = run_scenario(build_scenario(load(name)))
     check_ordering(res)
-    rows = paper_table(name, {k: m for k, (_, m) in res.items()})
+    rows = paper_table(name.replace("p2us_lumped_", "").replace("p2us_", ""), {k: m for k, (_, m) in res.items()})
     print("\n" + name + "\n" + format_table(rows))
 
 
@@ -69,7 +80,7 @@ def test_uncertainty_sweep_paper_gains():
     assert c["FL"]["std"][1] > c["FL"]["std"][0], c["FL"]["std"]
     for i in range(2):
         assert c["ABS"]["std"][i] < c["FL"]["std"][i] and c["ABS"]["rms"][i] < c["SM"]["rms"][i] < c["FL"]["rms"][i]
-    print("\n" + format_table(paper_table("p2us_uncertainty", {}, sw)))
+    print("\n" + format_table(paper_table("uncertainty", {}, sw)))
     print("ABS STD change 5 -> 35 %:", c["ABS"]["std"][1] / c["ABS"]["std"][0] - 1)
 
 
@@ -114,21 +125,21 @@ def test_divergence_keeps_log_and_names_time_and_cause():
 
 def test_paper_table_has_every_cell():
     fake = {c: {"rms": 1e-3, "itae": 0.01, "iase": 1e-5, "itase": 2e-5} for c in ("FL", "SM", "ABS")}
-    rows = paper_table("p2us_maneuver2", fake)
+    rows = paper_table("maneuver2", fake)
     assert len(rows) == 12
     itae_sm = [r for r in rows if r["quantity"].endswith("ITAE") and r["controller"] == "SM"][0]
     assert itae_sm["paper"] == PAPER["maneuver2"]["itae"]["SM"] and itae_sm["ratio"] == pytest.approx(0.01 / 0.045551)
     rms_fl = [r for r in rows if "RMS" in r["quantity"] and r["controller"] == "FL"][0]
     assert rms_fl["paper"] is None and rms_fl["ratio"] is None and rms_fl["ours"] == pytest.approx(1.0)
     sweep = {"levels": [0.05, 0.15, 0.25, 0.35], "controllers": {c: {"std": [1e-3] * 4} for c in ("FL", "SM", "ABS")}}
-    rows = paper_table("p2us_uncertainty", fake, sweep)
+    rows = paper_table("uncertainty", fake, sweep)
     assert len(rows) == 12 + 12
     assert "Table 4" in format_table(rows)
 
 
 def test_perturbed_plant_is_seeded_and_scales_the_right_bodies():
     import p2us_pin as pp
-    from p2us_pin.uncertainty import perturbed_plant
+    from p2us_pin.core.uncertainty import perturbed_plant
 
     r = pp.load_robot("p2us")
     p1, f1 = perturbed_plant(r, 0.3, 7)
@@ -151,7 +162,7 @@ def test_perturbed_plant_is_seeded_and_scales_the_right_bodies():
 
 
 def test_disturbances():
-    from p2us_pin.disturbances import make_disturbance
+    from p2us_pin.core.disturbances import make_disturbance
 
     d = make_disturbance({"kind": "sinusoidal", "amplitude": [2, 3, 4], "omega": [12, 10, 8]}, 3)
     t = 0.123
@@ -199,10 +210,10 @@ def test_abs_hs_retuned_gains_table4_and_ordering():
 
 def test_paper_table_rows_for_abs_variants():
     fake = {c: {"rms": 1e-3, "itae": 0.01, "iase": 1e-5, "itase": 2e-5} for c in ("FL", "SM", "ABS", "ABS-HS")}
-    rows = paper_table("p2us_maneuver1", fake)
+    rows = paper_table("maneuver1", fake)
     assert len(rows) == 16  # 4 quantities x (FL, SM, ABS, ABS-HS)
     hs = [r for r in rows if r["controller"] == "ABS-HS" and r["quantity"].endswith("ITAE")][0]
     assert hs["paper"] == PAPER["maneuver1"]["itae"]["ABS"]  # a variant is compared with the paper's ABS
     sweep = {"levels": [0.05, 0.35], "controllers": {c: {"std": [1e-3, 2e-3]} for c in ("FL", "SM", "ABS", "ABS-HS")}}
-    rows = paper_table("p2us_uncertainty", {}, sweep)
+    rows = paper_table("uncertainty", {}, sweep)
     assert len(rows) == 16 and sum(r["ours"] is not None for r in rows) == 8

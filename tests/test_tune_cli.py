@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from p2us_pin.tuning import default_bounds, tune_scenario
-from p2us_pin.config import bundled_config_path
+from p2us_pin.core.tuning import default_bounds, tune_scenario
+from p2us_pin.core.config import bundled_config_path
 
 
 def test_tune_is_seeded_and_improves_on_the_start(tmp_path):

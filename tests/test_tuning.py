@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.registry import make_controller
-from p2us_pin.study import build_scenario, run_comparison
-from p2us_pin.tuning import PENALTY, tune_gains, tuning_objective
+from p2us_pin.controllers.registry import make_controller
+from p2us_pin.core.tracking import build_scenario, run_comparison
+from p2us_pin.core.tuning import PENALTY, tune_gains, tuning_objective, tuning_problem
 
 CFG = Path(__file__).resolve().parents[1] / "configs" / "p2us_maneuver1.toml"
 
@@ -19,34 +19,40 @@ def sc():
         return build_scenario(tomllib.load(f), duration=0.3)
 
 
+def problem(controller, horizon):
+    """The tuning problem of the scenario's entry ``controller`` on the first ``horizon`` seconds."""
+    return tuning_problem(CFG, controller, horizon)
+
+
 def test_tune_fl_gains_seeded_and_consistent(sc):
     w = 1e-6  # weight of mean|dF/dt| [s^2 m/N]: at this weight ITAE dominates the 0.3 s cost
-    kw = dict(sim={**sc.sim, "duration": 0.3}, hsa={"hms": 4, "iterations": 4}, seed=2, du_weight=w)
+    kw = dict(hsa={"hms": 4, "iterations": 4}, seed=2, du_weight=w)
+    sim = {**sc.sim, "duration": 0.3}
     bounds = {"kp": (50.0, 2000.0), "kd": (2.0, 80.0)}
-    r1 = tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, **kw)
+    r1 = tune_gains(problem("FL", 0.3), bounds, **kw)
     assert r1.evaluations == 8 and r1.seed == 2 and r1.itae > 0
     assert 50 <= r1.gains["kp"] <= 2000 and 2 <= r1.gains["kd"] <= 80
     assert np.all(np.diff(r1.history) <= 0)
     # the reported objective is the one of a fresh run with the returned gains
     (_, m), = run_comparison(sc.plant, sc.nominal, {"FL": make_controller("FL", r1.gains, 3)}, sc.reference,
-                             sc.disturbance, kw["sim"]).values()
+                             sc.disturbance, sim).values()
     assert r1.objective == pytest.approx(tuning_objective(m, w), rel=1e-12)
     # physics: under 2-4 N disturbances a stiffer FL tracks better than the paper's soft FL gains (kp 127, kd 5)
     (_, mp), = run_comparison(sc.plant, sc.nominal, {"FL": make_controller("FL", {}, 3)}, sc.reference,
-                              sc.disturbance, kw["sim"]).values()
+                              sc.disturbance, sim).values()
     assert r1.objective < tuning_objective(mp, w)
-    r2 = tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, **kw)
+    r2 = tune_gains(problem("FL", 0.3), bounds, **kw)
     assert r2.gains == r1.gains
 
 
 def test_invalid_abs_gains_are_penalised_not_raised(sc):
-    r = tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"b": (0.001, 0.04)},
-                   fixed={"eps": 2.0, "lam": 2.0}, sim={**sc.sim, "duration": 0.05}, hsa={"hms": 2, "iterations": 1})
+    r = tune_gains(problem("ABS", 0.05), {"b": (0.001, 0.04)}, fixed={"eps": 2.0, "lam": 2.0},
+                   hsa={"hms": 2, "iterations": 1})
     assert r.objective == PENALTY  # b (eps + lam) - 0.25 < 0 everywhere in the box
     with pytest.raises(ValueError, match="unknown gain"):
-        tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"kp": (1, 2)}, fixed={"kq": 1.0})
+        tune_gains(problem("FL", 0.05), {"kp": (1, 2)}, fixed={"kq": 1.0})
     with pytest.raises(ValueError, match="at least one gain"):
-        tune_gains("FL", sc.nominal, sc.plant, sc.reference, sc.disturbance, {})
+        tune_gains(problem("FL", 0.05), {})
 
 
 def test_log_scale_search_spans_decades_and_init_is_first(sc):
@@ -57,8 +63,7 @@ def test_log_scale_search_spans_decades_and_init_is_first(sc):
     """
     bounds = {"zeta": (0.01, 2000.0), "b": (1.0, 10.0)}
     table2 = {"zeta": 0.0512, "b": 1.9789}
-    r = tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, fixed={"tau": 0.01},
-                   sim={**sc.sim, "duration": 0.02}, hsa={"hms": 12, "iterations": 0}, seed=5,
+    r = tune_gains(problem("ABS", 0.02), bounds, fixed={"tau": 0.01}, hsa={"hms": 12, "iterations": 0}, seed=5,
                    log_scale=("zeta",), init=[table2])
     z = np.array([g["zeta"] for g, _ in r.evaluated])
     b = np.array([g["b"] for g, _ in r.evaluated])
@@ -68,8 +73,6 @@ def test_log_scale_search_spans_decades_and_init_is_first(sc):
     assert r.evaluated[0][0]["zeta"] == pytest.approx(0.0512) and r.evaluated[0][0]["b"] == pytest.approx(1.9789)
     assert r.objective == min(v for _, v in r.evaluated) and r.gains == min(r.evaluated, key=lambda e: e[1])[0]
     with pytest.raises(ValueError, match="bounds > 0"):
-        tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"zeta": (0.0, 1.0)},
-                   log_scale=("zeta",))
+        tune_gains(problem("ABS", 0.02), {"zeta": (0.0, 1.0)}, log_scale=("zeta",))
     with pytest.raises(ValueError, match="not in bounds"):
-        tune_gains("ABS", sc.nominal, sc.plant, sc.reference, sc.disturbance, {"zeta": (0.1, 1.0)},
-                   log_scale=("lam",))
+        tune_gains(problem("ABS", 0.02), {"zeta": (0.1, 1.0)}, log_scale=("lam",))

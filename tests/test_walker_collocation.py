@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from p2us_pin.walker.collocation import Domain, local_errors, warm_start
-from p2us_pin.walker.kelly5 import B, Kelly5Problem, kelly5_relabel
-from p2us_pin.walker.model import PinDynamics, kelly5_floating_model
+from p2us_pin.families.walker.collocation import Domain, local_errors, warm_start
+from p2us_pin.families.walker.kelly5 import B, Kelly5Problem, kelly5_relabel
+from p2us_pin.families.walker.model import PinDynamics, kelly5_floating_model
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +135,7 @@ def test_coarse_to_fine_warm_start_reduces_iterations(solved):
 
 
 def test_solve_kelly5_coarse_to_fine_and_multistart_keep_best():
-    from p2us_pin.walker.kelly5 import solve_kelly5
+    from p2us_pin.families.walker.kelly5 import solve_kelly5
     p, r = solve_kelly5("hs_separated", 20, multistart=2, seed=1, coarse_N=8)
     assert r["success"]
     assert abs(r["objective"] - 469.64) < 0.05

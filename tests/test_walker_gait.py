@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from p2us_pin.walker.gait import ACTUATED, WalkerGaitProblem, actuation_matrix
-from p2us_pin.walker.collocation import named_values
-from p2us_pin.walker.gait_io import load_toml, optimize_gait, walker_spec
-from p2us_pin.walker.model import PinDynamics, joint_index, walker_model, walker_relabel
+from p2us_pin.families.walker.gait import ACTUATED, WalkerGaitProblem, actuation_matrix
+from p2us_pin.families.walker.collocation import named_values
+from p2us_pin.families.walker.gait_io import load_toml, optimize_gait, walker_spec
+from p2us_pin.families.walker.model import PinDynamics, joint_index, walker_model, walker_relabel
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -118,7 +118,7 @@ def test_bad_config_values_raise_value_error_naming_the_key(tmp_path, text, key)
 # --- closed loop -----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def walk(gait):
-    from p2us_pin.walker.walk import simulate
+    from p2us_pin.families.walker.walk import simulate
     prob, res, tr = gait
     return tr, simulate(tr, n_steps=20, mu=prob.spec.mu)
 
@@ -134,7 +134,7 @@ def test_closed_loop_walk_acceptance(walk):
 
 def test_push_recovery_and_failure(gait):
     """A moderate HAT push is recovered within 3 steps; a large one is not (the check can fail)."""
-    from p2us_pin.walker.walk import simulate
+    from p2us_pin.families.walker.walk import simulate
     prob, res, tr = gait
     r = simulate(tr, n_steps=10, push=(4, 15.0, 0.1))
     assert not r["fell"] and r["steps"] >= 10

@@ -2,7 +2,7 @@
 import numpy as np
 import pinocchio as pin
 
-from p2us_pin.walker.model import (PinDynamics, kelly5_floating_model, kelly5_model, kelly5_relabel,
+from p2us_pin.families.walker.model import (PinDynamics, kelly5_floating_model, kelly5_model, kelly5_relabel,
                                    walker_model, walker_relabel)
 
 

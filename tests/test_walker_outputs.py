@@ -12,9 +12,9 @@ import pytest
 import umsgpack
 
 import p2us_pin as pp
-from p2us_pin.scene import robot_visuals
-from p2us_pin.walker.gait_io import gait_motion, load_trajectory, optimize_gait
-from p2us_pin.walker.walk import run_walk
+from p2us_pin.core.scene import robot_visuals
+from p2us_pin.families.walker.gait_io import gait_motion, load_trajectory, optimize_gait
+from p2us_pin.families.walker import run_walk
 
 ROOT = Path(__file__).resolve().parents[1]
 FPS = 25
@@ -127,7 +127,7 @@ def outputs(tmp_path_factory):
     walk_cfg = re.sub(r"max_impulse_Ns = 40.0", "max_impulse_Ns = 0.0", walk_cfg)
     assert "steps = 3 " in walk_cfg and "max_impulse_Ns = 0.0" in walk_cfg
     (d / "walk.toml").write_text(walk_cfg)
-    w = run_walk(d / "walk.toml", d / "walk")
+    w = run_walk(d / "walk.toml", d / "walk").metrics
     return d, g, w
 
 
@@ -195,12 +195,12 @@ def test_kelly5_scene_and_renamed_or_bad_scene_keys(tmp_path):
             optimize_gait(p, None)
 
 
-@pytest.mark.parametrize("text,key", [('[scenario]\nname = "a/b"\n', "scenario.name"),
+@pytest.mark.parametrize("text,key", [('[scenario]\nkind = "walker_walk"\nname = "a/b"\n', "scenario.name"),
                                       ('[outputs]\nscene_fps = 30\n', "outputs.scene_fps"),
                                       ('[outputs]\nplots = "yes"\n', "outputs.plots")])
 def test_bad_walk_output_keys_raise_naming_the_key(tmp_path, text, key):
     p = tmp_path / "w.toml"
-    p.write_text(text)
+    p.write_text(text if text.startswith("[scenario]") else '[scenario]\nkind = "walker_walk"\nname = "w"\n' + text)
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         run_walk(p, tmp_path / "never")
     assert not (tmp_path / "never").exists()

@@ -1,10 +1,10 @@
 """QP controller and contact plant in isolation."""
 import numpy as np
 
-from p2us_pin.walker.contact_sim import WalkerPlant
-from p2us_pin.walker.gait import ACTUATED, actuation_matrix
-from p2us_pin.walker.model import PinDynamics, joint_index, walker_model
-from controllers.walker_qp import WalkerQP
+from p2us_pin.families.walker.contact_sim import WalkerPlant
+from p2us_pin.families.walker.gait import ACTUATED, actuation_matrix
+from p2us_pin.families.walker.model import PinDynamics, joint_index, walker_model
+from p2us_pin.controllers.walker_qp import WalkerQP
 
 
 def _standing():
@@ -121,10 +121,11 @@ def test_controller_module_does_not_import_pinocchio():
 
 def test_bad_walk_config_raises_value_error(tmp_path):
     import pytest
-    from p2us_pin.walker import run_walk
+    from p2us_pin.families.walker import run_walk
+    head = '[scenario]\nkind = "walker_walk"\nname = "w"\n'
     for text, key in [('[walk]\nsteps = 0\n', "walk.steps"), ('[control]\nkp = "stiff"\n', "control.kp"),
                       ('[walk]\ntrajectory = "nope.npz"\n', "walk.trajectory")]:
         p = tmp_path / "w.toml"
-        p.write_text(text)
+        p.write_text(head + text)
         with pytest.raises(ValueError, match=key.replace(".", r"\.")):
             run_walk(p, None)

@@ -3,8 +3,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from p2us_pin.walker.model import kelly5_floating_model, kelly5_model, walker_model
-from p2us_pin.walker.symbolic import SymbolicModel
+from p2us_pin.families.walker.model import kelly5_floating_model, kelly5_model, walker_model
+from p2us_pin.families.walker.symbolic import SymbolicModel
 
 CASES = [
     (kelly5_model, ["swing_foot", "torso_top"]),
@@ -64,7 +64,7 @@ def test_gravity_and_mass_are_read_from_the_model():
 
 
 def test_unsupported_joint_raises():
-    model = pin.buildModelFromUrdf(str(__import__("p2us_pin.walker.model", fromlist=["x"]).KELLY5_URDF),
+    model = pin.buildModelFromUrdf(str(__import__("p2us_pin.families.walker.model", fromlist=["x"]).KELLY5_URDF),
                                    pin.JointModelFreeFlyer())
     with pytest.raises(ValueError):
         SymbolicModel(model, [])

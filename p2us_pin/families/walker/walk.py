@@ -8,7 +8,6 @@ The controller (:mod:`controllers.walker_qp`) sees only M, h, Jacobians and cont
 from __future__ import annotations
 
 import json
-import re
 import time
 from pathlib import Path
 
@@ -17,11 +16,10 @@ import pinocchio as pin
 
 from .contact_sim import POINTS, WalkerPlant
 from .gait import ACTUATED, actuation_matrix
-from ..errors import ConfigError
-from ..results import jsonable
-from .gait_io import check_unknown_keys, get, load_toml, load_trajectory, scene_options, write_motion_scene
+from ...core.results import jsonable
+from .gait_io import load_trajectory, write_motion_scene
 from .model import PinDynamics, joint_index, walker_model, walker_relabel
-from controllers.walker_qp import WalkerQP
+from ...controllers.walker_qp import WalkerQP
 
 U_SWAP = np.array([3, 4, 5, 0, 1, 2])   # relabel of the actuated torques (r <-> l)
 
@@ -241,62 +239,49 @@ def simulate(tr, n_steps=20, mu=0.6, dt=1e-3, kp=400.0, kd=40.0, w_pitch=10.0, p
     return res
 
 
-def run_walk(config_path, out: Path | str | None = None, write: bool = True) -> dict:
-    """Closed-loop walk of a ``[scenario] kind = "walker_walk"`` config; returns the metrics dict.
+def walk_from_config(cfg) -> tuple[dict, dict]:
+    """The walk of a validated ``walker_walk`` config (:class:`~p2us_pin.families.walker.kinds.WalkFile`).
 
-    With ``write`` the results go to ``out`` (default ``<outputs.dir>/<scenario.name>-<timestamp>``, as
-    for the other scenarios): ``metrics.json`` (the dict), ``walk.png`` (joint angles, torques, GRF against
-    the friction cone, centre of pressure; ``outputs.plots``), ``scene.html`` (``outputs.scene``: the walk
-    through :func:`p2us_pin.scene.scene_html`, ``outputs.scene_fps`` <= 25) and, when the gait is solved
-    here, the gait's own outputs under ``gait/``.
+    Returns (metrics, log): the JSON-ready metrics and ``{"records": [(t, q, tau, forces)...],
+    "gait_files": {name: bytes}}`` (the solved gait's outputs when the gait is solved here).
     """
-    cfg = load_toml(config_path)
-    gait_cfg = get(cfg, "walk.gait_config", "configs/walker_gait.toml", str)
-    traj = get(cfg, "walk.trajectory", "", str)
-    n_steps = get(cfg, "walk.steps", 20, int, lo=1, hi=1000)
-    mu = get(cfg, "walk.mu", 0.6, float, lo=0.05, hi=2.0)
-    dt = get(cfg, "walk.dt", 1e-3, float, lo=1e-5, hi=1e-2)
-    kp = get(cfg, "control.kp", 400.0, float, lo=0.0)
-    kd = get(cfg, "control.kd", 40.0, float, lo=0.0)
-    w_pitch = get(cfg, "control.w_pitch", 10.0, float, lo=0.0)
-    push_steps = get(cfg, "push.after_steps", 5, int, lo=1)
-    push_dur = get(cfg, "push.duration_s", 0.1, float, lo=1e-3, hi=1.0)
-    push_max = get(cfg, "push.max_impulse_Ns", 0.0, float, lo=0.0)
-    push_iters = get(cfg, "push.bisection_iters", 5, int, lo=0, hi=20)
-    plots = get(cfg, "outputs.plots", True, bool)
-    scene, scene_fps, _ = scene_options(cfg, section="outputs", default=True)
-    name = get(cfg, "scenario.name", "walker_walk", str)
-    if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
-        raise ConfigError(f"scenario.name: must be folder-safe (letters, digits, _ . -), got {name!r}")
-    out_dir = get(cfg, "outputs.dir", "results", str)
-    check_unknown_keys(cfg)
-    if traj:
-        tr = load_trajectory(_resolve(traj, config_path, "walk.trajectory"))
-    if write:
-        out = Path(out) if out is not None else _default_out(out_dir, name)
-        out.mkdir(parents=True, exist_ok=True)
-    if not traj:
+    import tempfile
+
+    w, c, p = cfg.walk, cfg.control, cfg.push
+    gait_files: dict = {}
+    if w.trajectory:
+        tr = load_trajectory(Path(w.trajectory))
+    else:
         from .gait_io import optimize_gait
-        import tempfile
-        gp = _resolve(gait_cfg, config_path, "walk.gait_config")
+
         with tempfile.TemporaryDirectory() as td:
-            gdir = out / "gait" if write else Path(td)
-            optimize_gait(gp, gdir)
-            tr = load_trajectory(gdir / "trajectory.npz")
-    res = simulate(tr, n_steps=n_steps, mu=mu, dt=dt, kp=kp, kd=kd, w_pitch=w_pitch, record=write)
+            optimize_gait(w.gait_config, Path(td))
+            tr = load_trajectory(Path(td) / "trajectory.npz")
+            gait_files = {f.name: f.read_bytes() for f in Path(td).iterdir() if f.is_file()}
+    record = cfg.outputs.plots or cfg.outputs.scene
+    res = simulate(tr, n_steps=w.steps, mu=w.mu, dt=w.dt, kp=c.kp, kd=c.kd, w_pitch=c.w_pitch, record=record)
     log = res.pop("_log", None)
     res.pop("_touchdowns", None)
-    if push_max > 0 and not res["fell"]:
-        res["push"] = push_search(tr, push_steps, push_dur, push_max, push_iters, mu, dt, kp, kd, w_pitch)
-    res = jsonable(res)
-    if write:
-        (out / "metrics.json").write_text(json.dumps(res, indent=2))
-        if log and plots:
-            plot_walk(out, log, mu)
-        if log and scene:
-            write_walk_scene(out / "scene.html", log, scene_fps)
-        res = dict(res, results_dir=str(out))
-    return res
+    if p.max_impulse_Ns > 0 and not res["fell"]:
+        res["push"] = push_search(tr, p.after_steps, p.duration_s, p.max_impulse_Ns, p.bisection_iters, w.mu, w.dt,
+                                  c.kp, c.kd, c.w_pitch)
+    return jsonable(res), {"records": log, "gait_files": gait_files}
+
+
+def write_walk_outputs(out: Path, cfg, metrics: dict, log: dict | None) -> None:
+    """``metrics.json``, ``walk.png``, ``scene.html`` and the solved gait's files under ``gait/``."""
+    out = Path(out)
+    (out / "metrics.json").write_text(json.dumps(jsonable(metrics), indent=2))
+    log = log or {}
+    if log.get("gait_files"):
+        (out / "gait").mkdir(exist_ok=True)
+        for name, data in log["gait_files"].items():
+            (out / "gait" / name).write_bytes(data)
+    recs = log.get("records")
+    if recs and cfg.outputs.plots:
+        plot_walk(out, recs, cfg.walk.mu)
+    if recs and cfg.outputs.scene:
+        write_walk_scene(out / "scene.html", recs, cfg.outputs.scene_fps)
 
 
 def write_walk_scene(path: Path, log, fps: int = 25) -> int:
@@ -306,28 +291,6 @@ def write_walk_scene(path: Path, log, fps: int = 25) -> int:
     q = np.array([e[1] for e in log])
     ok = np.all(np.isfinite(q), axis=1)
     return write_motion_scene(path, "walker", t[ok], q[ok], fps, label="walk")
-
-
-def _default_out(parent: str, name: str) -> Path:
-    """``<parent>/<name>-<YYYYmmdd-HHMMSS>`` (relative to the working directory), made unique."""
-    import datetime as _dt
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path(parent) if Path(parent).is_absolute() else Path.cwd() / parent
-    out, k = base / f"{name}-{stamp}", 1
-    while out.exists():
-        out, k = base / f"{name}-{stamp}-{k}", k + 1
-    return out
-
-
-def _resolve(path, config_path, key):
-    """A relative path is looked up from the working directory, the config's folder, then its parent."""
-    p = Path(path)
-    cands = [p] if p.is_absolute() else [Path.cwd() / p, Path(config_path).resolve().parent / p,
-                                         Path(config_path).resolve().parent.parent / p]
-    for c in cands:
-        if c.is_file():
-            return c
-    raise ConfigError(f"{key}: file not found: {path}")
 
 
 def push_search(tr, after, dur, imax, iters, mu, dt, kp, kd, w_pitch):

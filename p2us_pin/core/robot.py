@@ -4,14 +4,22 @@ Notation (SI units throughout):
 
 * ``q`` (nq), ``v`` (nv): full configuration and velocity of the kinematic tree;
 * ``J_c(q)`` (nc x nv): constraint Jacobian of every loop closure, ``J_c v = 0``;
-* ``qa``, ``va`` (na): actuated (= independent) coordinates; ``v = S(q) va`` with
-  ``S = P_a^T - P_d^T J_d^{-1} J_a`` the null-space basis whose actuated rows are the identity;
-* reduced dynamics in actuated coordinates (Lagrange-d'Alembert with ``S^T J_c^T = 0``)::
+* ``qa``, ``va`` (na): actuated coordinates; ``B`` (nv x na) puts actuator efforts on the joints;
+* ``u`` (ni): independent velocities, ``v = S(q) u`` with ``S = P_i^T - P_d^T J_d^{-1} J_i`` the
+  null-space basis whose independent rows are the identity. The independent coordinates are the
+  actuated ones when they span the mobility (P2US, Stewart: ``u = va``), else chosen among the
+  unactuated velocities (a wheeled base: the wheel rates; a tree with no constraint: all of v);
+* reduced dynamics in independent coordinates (Lagrange-d'Alembert with ``S^T J_c^T = 0``)::
 
-      M_r va' + C_r va + G_r = tau_a,
-      M_r = S^T M S,  C_r = S^T (M Sdot + C S),  G_r = S^T g,
+      M_r u' + C_r u + G_r = B_r tau_a,
+      M_r = S^T M S,  C_r = S^T (M Sdot + C S),  G_r = S^T g,  B_r = S^T B,
 
   with ``C`` Pinocchio's Coriolis matrix (``dM/dt - 2C`` skew), hence ``dM_r/dt - 2 C_r`` skew too.
+
+Constraints (:mod:`p2us_pin.core.constraints`) are of several kinds on one model: ball and weld loops
+(Pinocchio-native, evaluated in one vectorised block), revolute loops, rolling wheels (velocity
+only) and unilateral contacts (active in a contact mode, see :meth:`Robot.full_terms`). The
+always-active rows are ordered: ball/weld points, weld rotations, the other bilateral kinds.
 
 The dynamics come from Pinocchio only (crba, Coriolis matrix, gravity, joint Jacobians and their
 time variation, ``constraintDynamics``); nothing here is specific to one robot.
@@ -20,56 +28,24 @@ time variation, ``constraintDynamics``); nothing here is specific to one robot.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from .constraints import PointContact, RevoluteLoop, RollingWheel
 from .errors import AssemblyError, SingularityError, UnreachableError
-from .urdf_io import LoopSpec, URDFDescription, read_urdf
-
-
-class ReducedTerms:
-    """Dynamics terms in actuated coordinates at one state (SI units).
-
-    ``M`` (na x na), ``C`` (na x na, ``C @ va`` = Coriolis/centrifugal force), ``G`` (na,),
-    ``J`` task Jacobian (``xd = J va``), ``Jdot`` its time derivative, ``S`` (nv x na) with
-    ``v = S va`` and ``Sdot``. ``J`` and ``Jdot`` are formed on first access (controllers working
-    in actuator space never pay for them).
-    """
-
-    __slots__ = ("M", "C", "G", "S", "Sdot", "_J", "_Jdot", "_Jf", "_dJf")
-
-    def __init__(self, M, C, G, J, Jdot, S, Sdot, Jf=None, dJf=None):
-        self.M, self.C, self.G, self.S, self.Sdot = M, C, G, S, Sdot
-        self._J, self._Jdot, self._Jf, self._dJf = J, Jdot, Jf, dJf
-
-    @property
-    def J(self) -> np.ndarray:
-        if self._J is None:
-            self._J = self._Jf @ self.S
-        return self._J
-
-    @property
-    def Jdot(self) -> np.ndarray:
-        if self._Jdot is None:
-            self._Jdot = self._dJf @ self.S + self._Jf @ self.Sdot
-        return self._Jdot
-
-    @property
-    def na(self) -> int:
-        return self.M.shape[0]
-
-    def __repr__(self) -> str:
-        return f"ReducedTerms(na={self.na}, M={self.M.tolist()}, G={self.G.tolist()})"
+from .terms import FullTerms, ReducedTerms
+from .urdf_io import LoopSpec, URDFDescription
 
 
 @dataclass
-class _End:
-    joint: int  # Pinocchio joint the closing frame is attached to
-    placement: pin.SE3  # closing frame in the joint frame
+class LoopEnd:
+    """A closing frame of a loop: the Pinocchio joint it is attached to and its placement there."""
+
+    joint: int
+    placement: pin.SE3
 
 
 #: (3, 9) map with (p @ _SKEW).reshape(3, 3) = -[p]x (minus the cross-product matrix of p)
@@ -84,9 +60,17 @@ def _cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
 
 
 class Robot:
-    """A robot from URDF: kinematic tree + loop closures + actuation + task frame.
+    """A robot from URDF: kinematic tree + constraints + actuation + task frame.
 
-    Use :func:`load_robot` to make one. The instance owns its ``pin.Data``; it is not thread safe.
+    Use :func:`p2us_pin.load_robot` to make one. The instance owns its ``pin.Data`` (explicit state:
+    every public method computes what it needs from its arguments); it is not thread safe.
+
+    Attributes (read-only after construction): ``model``, ``data``; ``nq``, ``nv``; ``na`` actuators
+    (``actuated_joints``, ``idx_qa``, ``idx_va``, ``B``); ``ni`` independent velocities (``idx_vi``,
+    ``idx_vd`` the dependent ones); ``nc`` always-active constraint rows, of which ``nh`` holonomic;
+    ``loops`` (ball/weld specs), ``loop_ends``, ``constraints`` (every per-object constraint:
+    revolute loops, rolling wheels), ``contacts`` (unilateral, by name); the task frame
+    (``task_frame_id``, ``task_joint``, ``task_placement``, ``task_type``, ``nx``); ``q_home``.
     """
 
     #: Newton tolerance on the loop residual [m]
@@ -109,28 +93,54 @@ class Robot:
         self.idx_qa = np.array([m.joints[j].idx_q for j in jids], dtype=int)
         self.idx_va = np.array([m.joints[j].idx_v for j in jids], dtype=int)
         self.na = len(jids)
-        mask = np.ones(self.nv, bool)
-        mask[self.idx_va] = False
-        self.idx_vd = np.flatnonzero(mask)
+        #: actuation matrix (nv x na): generalized force of actuator efforts, tau = B tau_a
+        self.B = np.zeros((self.nv, self.na))
+        self.B[self.idx_va, np.arange(self.na)] = 1.0
         self.effort_limit = np.array([m.effortLimit[i] for i in self.idx_va])
         self.qa_lower = np.array([m.lowerPositionLimit[i] for i in self.idx_qa])
         self.qa_upper = np.array([m.upperPositionLimit[i] for i in self.idx_qa])
-        # --- loops ----------------------------------------------------------------------------
-        self.loops: list[LoopSpec] = list(desc.loops)
-        self._ends1: list[_End] = []
-        self._ends2: list[_End] = []
+        # --- ball / weld loops (Pinocchio-native, one vectorised block) ------------------------
+        self.loops: list[LoopSpec] = [lp for lp in desc.loops if lp.type in ("ball", "weld")]
+        ends1: list[LoopEnd] = []
+        ends2: list[LoopEnd] = []
         self.constraint_models: list[pin.RigidConstraintModel] = []
         for lp in self.loops:
             e1, e2 = self._end(lp.link1, lp.placement1), self._end(lp.link2, lp.placement2)
-            self._ends1.append(e1)
-            self._ends2.append(e2)
+            ends1.append(e1)
+            ends2.append(e2)
             kind = pin.ContactType.CONTACT_3D if lp.type == "ball" else pin.ContactType.CONTACT_6D
             cm = pin.RigidConstraintModel(kind, m, e1.joint, e1.placement, e2.joint, e2.placement, pin.ReferenceFrame.LOCAL)
             cm.name = lp.name
             self.constraint_models.append(cm)
+        #: closing frames (end 1, end 2) of every ball/weld loop
+        self.loop_ends: list[tuple[LoopEnd, LoopEnd]] = list(zip(ends1, ends2))
         self._is_weld = np.array([lp.type == "weld" for lp in self.loops], bool)
-        self.nc = 3 * len(self.loops) + 3 * int(self._is_weld.sum())
-        ends = self._ends1 + self._ends2
+        self.n_native = 3 * len(self.loops) + 3 * int(self._is_weld.sum())
+        # --- other constraint kinds (one object each) ------------------------------------------
+        self.constraints: list = []
+        for lp in desc.loops:
+            if lp.type == "revolute":
+                e1, e2 = self._end(lp.link1, lp.placement1), self._end(lp.link2, lp.placement2)
+                self.constraints.append(RevoluteLoop(lp.name, joint1=e1.joint, placement1=e1.placement,
+                                                     joint2=e2.joint, placement2=e2.placement, axis=lp.axis))
+        for rs in desc.rolling:
+            jid = m.getJointId(rs.wheel)
+            self.constraints.append(RollingWheel(rs.name, joint=jid, axis=_joint_axis(m, jid), radius=rs.radius))
+        self.contacts: dict[str, PointContact] = {}
+        for cs in desc.contacts:
+            fid = m.getFrameId(cs.link, pin.BODY)
+            f = m.frames[fid]
+            self.contacts[cs.name] = PointContact(cs.name, joint=f.parentJoint, frame=fid,
+                                                  placement=f.placement * cs.placement,
+                                                  plane_rows=tuple(cs.plane_rows), mu=cs.mu)
+        self._holo = [c for c in self.constraints if c.holonomic]
+        self._nonholo = [c for c in self.constraints if not c.holonomic]
+        #: holonomic rows (ball/weld + revolute) and all always-active rows (+ rolling)
+        self.nh = self.n_native + sum(c.rows for c in self._holo)
+        self.nc = self.nh + sum(c.rows for c in self._nonholo)
+        #: True when every always-active constraint is Pinocchio-native (constraintDynamics applies)
+        self.native = not self.constraints
+        ends = ends1 + ends2
         self._end_joint = np.array([e.joint for e in ends], dtype=int)
         self._end_local = np.array([e.placement.translation for e in ends]).reshape(-1, 3)
         self._support_mask = np.zeros((m.njoints, self.nv), bool)
@@ -154,9 +164,6 @@ class Robot:
             cds.append(cm.createData())
         # Pinocchio's own vectors: passing Python lists costs ~30 us of conversion per call
         self.constraint_models, self.constraint_datas = cms, cds
-        self._S0 = np.zeros((self.nv, self.na))
-        self._S0[self.idx_va] = np.eye(self.na)
-        self._Sd0 = np.zeros((self.nv, self.na))
         self._ujoints = sorted(set(int(j) for j in self._end_joint))
         self._end_u = np.array([self._ujoints.index(int(j)) for j in self._end_joint], dtype=int)
         if len(self.constraint_models):
@@ -164,7 +171,7 @@ class Robot:
         self.prox = pin.ProximalSettings(1e-13, 1e-12, 30)
         # limb of each loop: the actuated joint that supports its closing frames
         self.loop_limb: list[str] = []
-        for e1, e2 in zip(self._ends1, self._ends2):
+        for e1, e2 in self.loop_ends:
             sup = set(m.supports[e1.joint]) | set(m.supports[e2.joint])
             names = [n for n, j in zip(self.actuated_joints, jids) if j in sup]
             self.loop_limb.append(names[0] if names else "?")
@@ -176,26 +183,69 @@ class Robot:
         self.task_frame_id = fid
         self.task_link = m.frames[fid].name
         self.task_type = desc.task_type
-        self._task_joint = m.frames[fid].parentJoint
-        self._task_local = m.frames[fid].placement
+        self.task_joint: int = m.frames[fid].parentJoint
+        self.task_placement: pin.SE3 = m.frames[fid].placement
         self.nx = 3 if self.task_type == "position" else 6
+        # --- independent coordinates ----------------------------------------------------------
+        self.idx_vi = self._choose_independent(desc.independent)
+        self.ni = len(self.idx_vi)
+        mask = np.ones(self.nv, bool)
+        mask[self.idx_vi] = False
+        self.idx_vd = np.flatnonzero(mask)
+        self._S0 = np.zeros((self.nv, self.ni))
+        self._S0[self.idx_vi] = np.eye(self.ni)
+        self._Sd0 = np.zeros((self.nv, self.ni))
         # --- home pose ------------------------------------------------------------------------
         self.q_neutral = pin.neutral(m)
         self.q_home = self.q_neutral.copy()
-        if self.loops:
+        if self.nh:
             # home: the task frame where the tree's neutral configuration puts it (for a floating
             # platform, its joint origin), every loop closed; else the actuation of the neutral pose
             try:
                 self.q_home = self.full_inverse_kinematics(self.task_position(self.q_neutral), self.q_neutral)
             except UnreachableError:
-                self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_va, label="home pose")
-        self._limbs = None  # closed-form inverse kinematics, built on demand (see limbs.py)
+                self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_vi, label="home pose")
+        self._limbs = None  # closed-form inverse kinematics, built on first use (see limbs.py)
 
     # ---------------------------------------------------------------------------------------------
-    def _end(self, link: str, placement: pin.SE3) -> _End:
+    def _choose_independent(self, names: list[str] | None) -> np.ndarray:
+        """Velocity indices of the independent coordinates.
+
+        ``names`` (the URDF's ``<independent>`` element) wins. Otherwise: no always-active
+        constraint -> every velocity; else the actuated velocities when they complete a
+        well-conditioned dependent block at the neutral pose (the parallel robots), else the
+        velocities left after a column-pivoted QR of the constraint Jacobian picks the dependent
+        ones, unactuated columns first (a wheeled base: the base velocities are dependent).
+        """
+        m = self.model
+        if names:
+            idx = []
+            for n in names:
+                j = m.getJointId(n)
+                idx += list(range(m.joints[j].idx_v, m.joints[j].idx_v + m.joints[j].nv))
+            return np.array(idx, dtype=int)
+        if self.nc == 0:
+            return np.arange(self.nv)
+        q0 = pin.neutral(m)
+        pin.computeJointJacobians(m, self.data, q0)
+        Jc = self._jacobians_from_data(False)[0]
+        rank = np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max()))
+        if self.nv - rank == self.na:
+            dep = np.setdiff1d(np.arange(self.nv), self.idx_va)
+            if np.linalg.matrix_rank(Jc[:, dep], tol=1e-9 * max(1.0, np.abs(Jc).max())) == rank:
+                return self.idx_va.copy()
+        from scipy.linalg import qr
+
+        order = np.concatenate([np.setdiff1d(np.arange(self.nv), self.idx_va), self.idx_va])
+        _, _, piv = qr(Jc[:, order], pivoting=True, mode="economic")
+        dep = np.sort(order[piv[:rank]])
+        return np.setdiff1d(np.arange(self.nv), dep)
+
+    # ---------------------------------------------------------------------------------------------
+    def _end(self, link: str, placement: pin.SE3) -> LoopEnd:
         fid = self.model.getFrameId(link, pin.BODY)
         f = self.model.frames[fid]
-        return _End(f.parentJoint, f.placement * placement)
+        return LoopEnd(f.parentJoint, f.placement * placement)
 
     @property
     def mass(self) -> float:
@@ -248,65 +298,81 @@ class Robot:
 
     # ------------------------------------------------------------------------- kinematics of loops
     def _end_points(self) -> np.ndarray:
-        """World positions of every closing frame (needs data.oMi up to date), shape (2 nl, 3)."""
+        """World positions of every ball/weld closing frame (needs data.oMi up to date), shape (2 nl, 3)."""
         oMi = self.data.oMi
         H = np.array([oMi[j].homogeneous for j in self._ujoints])[self._end_u]
-        self._P = H[:, :3, 3] + (H[:, :3, :3] @ self._end_local[:, :, None])[:, :, 0]
-        return self._P
+        return H[:, :3, 3] + (H[:, :3, :3] @ self._end_local[:, :, None])[:, :, 0]
 
-    def _residual_from_data(self) -> np.ndarray:
-        """Residual from data.oMi; leaves the closing points in ``self._P`` for the Jacobian."""
-        nl = len(self.loops)
-        if nl == 0:
-            return np.zeros(0)
-        P = self._end_points()
-        r = [self._diff @ P.ravel()]
-        for i in np.flatnonzero(self._is_weld):
-            R1 = (self.data.oMi[self._ends1[i].joint] * self._ends1[i].placement).rotation
-            R2 = (self.data.oMi[self._ends2[i].joint] * self._ends2[i].placement).rotation
-            r.append(pin.log3(R1.T @ R2))
-        return np.concatenate(r)
+    def _residual_from_data(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """(holonomic residual (nh,), ball/weld closing points) from data.oMi."""
+        if self.nh == 0:
+            return np.zeros(0), None
+        r, P = [], None
+        if self.loops:
+            P = self._end_points()
+            r.append(self._diff @ P.ravel())
+            for i in np.flatnonzero(self._is_weld):
+                e1, e2 = self.loop_ends[i]
+                R1 = (self.data.oMi[e1.joint] * e1.placement).rotation
+                R2 = (self.data.oMi[e2.joint] * e2.placement).rotation
+                r.append(pin.log3(R1.T @ R2))
+        for c in self._holo:
+            r.append(c.residual(self.model, self.data))
+        return np.concatenate(r), P
 
     def constraint_residual(self, q: np.ndarray) -> np.ndarray:
-        """Loop-closure residual (nc,): point 2 - point 1 in world [m], then log3 of the weld rotations."""
+        """Holonomic residual (nh,): ball/weld point 2 - point 1 in world [m], log3 of the weld rotations,
+        then the revolute loops' rows (rolling wheels have no position residual)."""
         pin.forwardKinematics(self.model, self.data, q)
-        return self._residual_from_data()
+        return self._residual_from_data()[0]
 
-    def _jacobians_from_data(self, with_dot: bool, v: np.ndarray | None = None, reuse_points: bool = False):
+    def _jacobians_from_data(self, with_dot: bool, v: np.ndarray | None = None, points: np.ndarray | None = None):
         """Constraint Jacobian (nc x nv) [and its time derivative] from data.J / data.dJ / data.oMi.
 
         For a closing point p on body b, with data.J the WORLD-frame joint Jacobian (linear part at
         the world origin), J_p = mask_b * (J_lin - [p]x J_ang) and, with p' = J_p v,
-        dJ_p/dt = mask_b * (dJ_lin - [p]x dJ_ang - [p']x J_ang). ``reuse_points``: the closing points
-        of the last :meth:`_residual_from_data` are current.
+        dJ_p/dt = mask_b * (dJ_lin - [p]x dJ_ang - [p']x J_ang). ``points``: the ball/weld closing
+        points when already computed for this configuration (see :meth:`_residual_from_data`).
+        The rows of the other constraint kinds follow (their own ``jacobian`` / ``jacobian_dot``).
         """
         if self.nc == 0:
             z = np.zeros((0, self.nv))
             return z, (z.copy() if with_dot else None)
-        Jw = self.data.J
-        Jl, Ja = Jw[:3], Jw[3:]
-        P = self._P if reuse_points else self._end_points()
-        E = len(P)
-        negsk = (P @ _SKEW).reshape(E, 3, 3)
-        Jp = (Jl + negsk @ Ja) * self._end_mask3  # (E, 3, nv)
-        Jc = self._diff @ Jp.reshape(3 * E, self.nv)
-        if self._weld_rows is not None:
-            Jang = Ja * self._end_mask3
-            Jc = np.vstack([Jc, self._weld_rows @ Jang.reshape(3 * E, self.nv)])
+        if self.loops:
+            Jw = self.data.J
+            Jl, Ja = Jw[:3], Jw[3:]
+            P = points if points is not None else self._end_points()
+            E = len(P)
+            negsk = (P @ _SKEW).reshape(E, 3, 3)
+            Jp = (Jl + negsk @ Ja) * self._end_mask3  # (E, 3, nv)
+            Jc = self._diff @ Jp.reshape(3 * E, self.nv)
+            if self._weld_rows is not None:
+                Jang = Ja * self._end_mask3
+                Jc = np.vstack([Jc, self._weld_rows @ Jang.reshape(3 * E, self.nv)])
+        else:
+            Jc = np.zeros((0, self.nv))
+        if self.constraints:
+            Jc = np.vstack([Jc] + [c.jacobian(self.model, self.data) for c in self._holo + self._nonholo])
         if not with_dot:
             return Jc, None
-        dJ = self.data.dJ
-        Pd = Jp @ v  # (E, 3) point velocities
-        negskd = (Pd @ _SKEW).reshape(E, 3, 3)
-        dJp = (dJ[:3] + negsk @ dJ[3:] + negskd @ Ja) * self._end_mask3
-        dJc = self._diff @ dJp.reshape(3 * E, self.nv)
-        if self._weld_rows is not None:
-            dJang = dJ[3:] * self._end_mask3
-            dJc = np.vstack([dJc, self._weld_rows @ dJang.reshape(3 * E, self.nv)])
+        if self.loops:
+            dJ = self.data.dJ
+            Pd = Jp @ v  # (E, 3) point velocities
+            negskd = (Pd @ _SKEW).reshape(E, 3, 3)
+            dJp = (dJ[:3] + negsk @ dJ[3:] + negskd @ Ja) * self._end_mask3
+            dJc = self._diff @ dJp.reshape(3 * E, self.nv)
+            if self._weld_rows is not None:
+                dJang = dJ[3:] * self._end_mask3
+                dJc = np.vstack([dJc, self._weld_rows @ dJang.reshape(3 * E, self.nv)])
+        else:
+            dJc = np.zeros((0, self.nv))
+        if self.constraints:
+            dJc = np.vstack([dJc] + [c.jacobian_dot(self.model, self.data, v) for c in self._holo + self._nonholo])
         return Jc, dJc
 
     def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Constraint Jacobian J_c (nc x nv) with d(residual)/dt = J_c v on the manifold."""
+        """Constraint Jacobian J_c (nc x nv) of every always-active row: J_c v = 0 (d residual/dt = J_c v
+        on the holonomic rows)."""
         pin.computeJointJacobians(self.model, self.data, q)
         return self._jacobians_from_data(False)[0]
 
@@ -319,7 +385,7 @@ class Robot:
             if nr < self.assembly_tol:
                 return q
             pin.computeJointJacobians(self.model, self.data, q)
-            Jc = self._jacobians_from_data(False)[0][:, free]
+            Jc = self._jacobians_from_data(False)[0][: self.nh, free]
             dx = np.linalg.lstsq(Jc, -r, rcond=None)[0]
             step = 1.0
             while True:
@@ -336,13 +402,30 @@ class Robot:
             q, r, nr = q_try, r_try, n_try
         if nr < 1e-9:  # converged to round-off but not below the strict tolerance
             return q
-        worst = int(np.argmax(np.abs(r).reshape(-1, 3).max(axis=1))) if len(self.loops) else 0
-        worst = min(worst, len(self.loops) - 1)
+        name, limb, gap = self._worst_row(r)
         raise AssemblyError(
-            f"cannot close the loops for the {label}: limb '{self.loop_limb[worst]}' (loop "
-            f"'{self.loops[worst].name}') stays {np.abs(r).reshape(-1, 3)[worst].max():.3g} m open; "
+            f"cannot close the loops for the {label}: limb '{limb}' (loop '{name}') stays {gap:.3g} m open; "
             "the actuation is probably outside the workspace"
         )
+
+    def _row_owners(self) -> list[tuple[str, str]]:
+        """(constraint name, limb) of every holonomic row."""
+        out = []
+        for i, lp in enumerate(self.loops):
+            out += [(lp.name, self.loop_limb[i])] * 3
+        for i in np.flatnonzero(self._is_weld):
+            out += [(self.loops[i].name, self.loop_limb[i])] * 3
+        for c in self._holo:
+            out += [(c.name, "?")] * c.rows
+        return out
+
+    def _worst_row(self, r: np.ndarray) -> tuple[str, str, float]:
+        """(loop name, limb, residual) of the most open holonomic constraint."""
+        if not len(r):
+            return "?", "?", 0.0
+        k = int(np.nanargmax(np.abs(r))) if np.isfinite(r).any() else 0
+        name, limb = self._row_owners()[k]
+        return name, limb, float(np.abs(r[k]))
 
     # ------------------------------------------------------------------------------- public kinematics
     def actuated(self, q: np.ndarray) -> np.ndarray:
@@ -364,7 +447,7 @@ class Robot:
             )
         q = (self.q_home if guess is None else np.asarray(guess, float)).copy()
         q[self.idx_qa] = qa
-        if not self.loops:
+        if not self.nh:
             return q
         return self._newton(q, fixed=self.idx_va, label=f"actuation qa={np.round(qa, 6).tolist()}")
 
@@ -375,7 +458,7 @@ class Robot:
     def task_position(self, q: np.ndarray) -> np.ndarray:
         """Task-space position (3,) or pose (6,: position and Pinocchio roll-pitch-yaw) of the task frame."""
         pin.forwardKinematics(self.model, self.data, q)
-        M = self.data.oMi[self._task_joint] * self._task_local
+        M = self.data.oMi[self.task_joint] * self.task_placement
         if self.task_type == "position":
             return M.translation.copy()
         return np.concatenate([M.translation, pin.rpy.matrixToRpy(M.rotation)])
@@ -410,7 +493,7 @@ class Robot:
             if np.abs(e).max() < self.assembly_tol:
                 return q
             pin.computeJointJacobians(self.model, self.data, q)
-            Jc = self._jacobians_from_data(False)[0]
+            Jc = self._jacobians_from_data(False)[0][: self.nh]
             Jt = self._task_jacobian_full()
             dv = np.linalg.lstsq(np.vstack([Jc, Jt]), -e, rcond=None)[0]
             q = pin.integrate(self.model, q, dv)
@@ -420,7 +503,7 @@ class Robot:
 
     def _task_error(self, q, x):
         pin.forwardKinematics(self.model, self.data, q)
-        M = self.data.oMi[self._task_joint] * self._task_local
+        M = self.data.oMi[self.task_joint] * self.task_placement
         if self.task_type == "position":
             return M.translation - x[:3]
         Rd = pin.rpy.rpyToMatrix(x[3:])
@@ -433,11 +516,11 @@ class Robot:
 
     # ------------------------------------------------------------------------------- velocities
     def null_space(self, q: np.ndarray) -> np.ndarray:
-        """S (nv x na) with v = S va for every loop-consistent velocity."""
+        """S (nv x ni) with v = S u for every constraint-consistent velocity (u: independent velocities)."""
         return self._null_space_from(self.constraint_jacobian(q), check=False)[0]
 
     def _null_space_from(self, Jc: np.ndarray, check: bool = True):
-        """(S, Jd^-1) from the constraint Jacobian: S_a = I, S_d = -Jd^-1 Ja (least squares if the
+        """(S, Jd^-1) from the constraint Jacobian: S_i = I, S_d = -Jd^-1 Ji (least squares if the
         rows are redundant). Raises :class:`SingularityError` when Jd loses rank or, with ``check``,
         when its condition number exceeds ``singular_cond``."""
         S = self._S0.copy()
@@ -452,7 +535,7 @@ class Robot:
                 raise SingularityError(self._rank_message(Jd))
         else:
             Jdi = np.linalg.pinv(Jd)
-        S[self.idx_vd] = -Jdi @ Jc[:, self.idx_va]
+        S[self.idx_vd] = -Jdi @ Jc[:, self.idx_vi]
         return S, Jdi
 
     def _rank_message(self, Jd: np.ndarray) -> str:
@@ -464,12 +547,27 @@ class Robot:
         )
 
     def velocity_from_actuated(self, q: np.ndarray, va: np.ndarray) -> np.ndarray:
-        """Full velocity v = S(q) va consistent with every loop."""
+        """Full velocity v = S(q) va consistent with every constraint (actuated = independent coordinates)."""
+        self._need_actuated_independent("velocity_from_actuated")
         return self.null_space(q) @ np.asarray(va, float)
+
+    def velocity_from_independent(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Full velocity v = S(q) u from the independent velocities u (ni,)."""
+        return self.null_space(q) @ np.asarray(u, float)
+
+    @property
+    def actuated_are_independent(self) -> bool:
+        """True when the independent coordinates are the actuated ones, in the same order."""
+        return self.ni == self.na and bool(np.all(self.idx_vi == self.idx_va))
+
+    def _need_actuated_independent(self, what: str) -> None:
+        if not self.actuated_are_independent:
+            raise ValueError(f"{what}: the actuated coordinates of '{self.name}' are not its independent "
+                             f"coordinates (na = {self.na}, ni = {self.ni}); use the independent velocities")
 
     # ------------------------------------------------------------------------------- dynamics
     def reduced_terms(self, q: np.ndarray, v: np.ndarray, check: bool = True) -> ReducedTerms:
-        """M, C, G, J in actuated coordinates at the state (q, v) (v should satisfy the loops).
+        """M, C, G, B, J in independent coordinates at the state (q, v) (v should satisfy the constraints).
 
         With ``check``, raises :class:`SingularityError` when the dependent constraint block or
         the reduced mass matrix is ill-conditioned (condition number above ``singular_cond``).
@@ -495,22 +593,47 @@ class Robot:
                 )
         Cr = S.T @ (M @ Sd + Cf @ S)
         Gr = S.T @ g
+        Br = None if self.actuated_are_independent else S.T @ self.B
         # task Jacobian
         Jf = pin.getFrameJacobian(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         dJf = pin.getFrameJacobianTimeVariation(m, d, self.task_frame_id, pin.LOCAL_WORLD_ALIGNED)
         if self.task_type == "position":
-            return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3])
+            return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3], B=Br)
         else:
-            rpy = pin.rpy.matrixToRpy((d.oMi[self._task_joint] * self._task_local).rotation)
+            rpy = pin.rpy.matrixToRpy((d.oMi[self.task_joint] * self.task_placement).rotation)
             E = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL_WORLD_ALIGNED)
             Ei = np.linalg.inv(E)
             Jw = Jf[3:] @ S
-            rpyd = Ei @ (Jw @ v[self.idx_va])
+            rpyd = Ei @ (Jw @ v[self.idx_vi])
             Ed = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpyd, pin.LOCAL_WORLD_ALIGNED)
             Jt = np.vstack([Jf[:3] @ S, Ei @ Jw])
             Jwd = dJf[3:] @ S + Jf[3:] @ Sd
             Jtd = np.vstack([dJf[:3] @ S + Jf[:3] @ Sd, Ei @ (Jwd - Ed @ Ei @ Jw)])
-        return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd)
+        return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd, B=Br)
+
+    def full_terms(self, q: np.ndarray, v: np.ndarray, contacts=()) -> FullTerms:
+        """Dynamics in the full coordinates with the Jacobians of the active contacts.
+
+        ``M a + h = B tau_a + J_k^T f`` with ``h`` = Coriolis + gravity (``nonLinearEffects``) and, for
+        the contacts named in ``contacts`` (an active contact set), ``J_k`` (rows x nv, world frame)
+        and the drift ``dJ_k v`` (classical acceleration of the contact points at a = 0), together with
+        the always-active constraint rows ``J_c``, ``dJ_c v``.
+        """
+        m, d = self.model, self.data
+        M = pin.crba(m, d, q)
+        h = pin.nonLinearEffects(m, d, q, v).copy()
+        pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        Jk, dk, names = [], [], []
+        for name in contacts:
+            c = self.contacts[name]
+            Jk.append(c.jacobian(m, d))
+            dk.append(c.jacobian_dot(m, d, v) @ v)
+            names.append(name)
+        Jc, dJc = self._jacobians_from_data(True, v)
+        nv = self.nv
+        return FullTerms(M=M, h=h, B=self.B, Jk=np.vstack(Jk) if Jk else np.zeros((0, nv)),
+                         dJk_v=np.concatenate(dk) if dk else np.zeros(0), contacts=tuple(names),
+                         Jc=Jc, dJc_v=dJc @ v if dJc is not None else np.zeros(0))
 
     def full_tau(self, tau_a: np.ndarray) -> np.ndarray:
         """Generalized force (nv,) of actuator efforts tau_a on the actuated joints."""
@@ -519,20 +642,45 @@ class Robot:
         return tau
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray, tau_extra: np.ndarray | None = None) -> np.ndarray:
-        """Full acceleration (nv,) through ``pin.constraintDynamics``, tau_a on the actuated joints."""
+        """Full acceleration (nv,): ``pin.constraintDynamics`` for Pinocchio-native loops, else the
+        generalized constrained dynamics (:meth:`constrained_acceleration`); tau_a on the actuated joints."""
         tau = self.full_tau(tau_a)
         if tau_extra is not None:
             tau = tau + tau_extra
-        if not self.constraint_models:
+        return self.acceleration(q, v, tau)
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Full acceleration (nv,) for the generalized force ``tau`` (nv,) under every always-active constraint."""
+        if self.nc == 0:
             return pin.aba(self.model, self.data, q, v, tau)
-        return pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraint_models, self.constraint_datas, self.prox)
+        if self.native:
+            return pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraint_models,
+                                          self.constraint_datas, self.prox)
+        return self.constrained_acceleration(q, v, tau)
+
+    def constrained_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Gauss's principle for any constraint set: a = a_f - M^-1 J^T (J M^-1 J^T)^+ (J a_f + dJ v),
+        a_f = M^-1 (tau - h). Redundant rows (rank-deficient J) are handled by the pseudo-inverse."""
+        m, d = self.model, self.data
+        M = pin.crba(m, d, q)
+        h = pin.nonLinearEffects(m, d, q, v)
+        pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        Jc, dJc = self._jacobians_from_data(True, v)
+        c, info = lapack.dpotrf(M)
+        if info:
+            raise SingularityError("singular mass matrix (a moving body without inertia)")
+        af = lapack.dpotrs(c, tau - h)[0]
+        MiJt = lapack.dpotrs(c, Jc.T)[0]
+        G = Jc @ MiJt
+        lam = np.linalg.lstsq(G, Jc @ af + dJc @ v, rcond=1e-12)[0]
+        return af - MiJt @ lam
 
     def reduced_forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
-        """Full acceleration from the reduced terms: va' = M_r^-1 (tau_a - C_r va - G_r), v' = S va' + Sdot va."""
+        """Full acceleration from the reduced terms: u' = M_r^-1 (B_r tau_a - C_r u - G_r), v' = S u' + Sdot u."""
         t = self.reduced_terms(q, v, check=False)
-        va = v[self.idx_va]
-        dva = np.linalg.solve(t.M, tau_a - t.C @ va - t.G)
-        return t.S @ dva + t.Sdot @ va
+        u = v[self.idx_vi]
+        dva = np.linalg.solve(t.M, t.B @ np.asarray(tau_a, float) - t.C @ u - t.G)
+        return t.S @ dva + t.Sdot @ u
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float]:
         """(kinetic, gravitational potential) energy [J]."""
@@ -561,13 +709,16 @@ class Robot:
         return r, pin.getConstraintsJacobian(m, d, cms, cds)
 
     def project(self, q: np.ndarray, v: np.ndarray, tol: float = 1e-13, max_iter: int = 4):
-        """Project (q, v) onto the constraint manifold: min-norm Newton on q, then v onto ker J_c.
+        """Project (q, v) onto the constraint manifold: min-norm Newton on q (holonomic rows only),
+        then v onto ker J_c (every always-active row, rolling included).
 
         Returns (q, v, residual before the last Newton step) — after that step the residual is
         quadratically smaller (use :meth:`constraint_residual` to measure it).
         """
         if self.nc == 0:
             return q, v, 0.0
+        if not self.native:
+            return self._project_general(q, v, tol, max_iter)
         m = self.model
         for it in range(max_iter):
             r, Jc = self._pin_residual_jacobian(q)
@@ -586,63 +737,34 @@ class Robot:
                 return q, v - Jc.T @ x[:, 1], nr
         return q, v, nr  # pragma: no cover
 
+    def _project_general(self, q, v, tol, max_iter):
+        """:meth:`project` for constraint sets with non-native kinds (least squares: redundant rows allowed)."""
+        m, nh = self.model, self.nh
+        nr = 0.0
+        for it in range(max_iter if nh else 0):
+            r = self.constraint_residual(q)
+            nr = float(np.abs(r).max())
+            if nr < tol:
+                break
+            pin.computeJointJacobians(m, self.data, q)
+            Jh = self._jacobians_from_data(False)[0][:nh]
+            q = pin.integrate(m, q, -np.linalg.lstsq(Jh, r, rcond=1e-12)[0])
+            if nr < 1e-8:
+                break
+        Jc = self.constraint_jacobian(q)
+        v = v - np.linalg.lstsq(Jc, Jc @ v, rcond=1e-12)[0]
+        return q, v, nr
+
     def __repr__(self) -> str:
         return f"Robot('{self.name}', nq={self.nq}, nv={self.nv}, na={self.na}, loops={len(self.loops)})"
 
 
-def load_robot(name_or_path: str | Path) -> Robot:
-    """Load a robot: a URDF path, a bundled name ("p2us", "p2us_lumped", "stewart") or
-    ``"example-robot-data:NAME"``."""
-    return Robot(read_urdf(name_or_path))
-
-
-@dataclass
-class WorkspaceCheck:
-    """Result of :meth:`Robot.workspace_check` for N task poses."""
-
-    ok: np.ndarray  # (N,) bool
-    qa: np.ndarray  # (N, na) actuated coordinates (NaN where unreachable)
-    cond: np.ndarray  # (N,) condition number of dqa/dx (inf where unreachable)
-    reason: list[str]  # "" where ok
-
-
-def workspace_check(robot: Robot, X: np.ndarray, cond_max: float = 50.0, h: float = 1e-6) -> WorkspaceCheck:
-    """Check task poses X (N, nx): reachable by every limb, actuated joints inside their limits,
-    and away from singularities (condition number of the inverse Jacobian dqa/dx below cond_max).
-
-    Uses the closed-form limb IK (vectorised; the inverse Jacobian by central differences).
-    """
-    lim = robot.limbs()
-    if lim is None:
-        from .errors import P2usError
-
-        raise P2usError(
-            f"workspace_check needs a closed-form limb IK and robot '{robot.name}' has none "
-            "(recognised limbs: slider + rod, extensible leg); check poses one by one with full_inverse_kinematics"
-        )
-    X = np.atleast_2d(np.asarray(X, float))
-    N = len(X)
-    qa = lim.inverse_kinematics_batch(X)
-    Ji = np.empty((N, robot.na, robot.nx))
-    for k in range(robot.nx):
-        dX = np.zeros(robot.nx)
-        dX[k] = h
-        Ji[:, :, k] = (lim.inverse_kinematics_batch(X + dX) - lim.inverse_kinematics_batch(X - dX)) / (2 * h)
-    finite = np.all(np.isfinite(Ji), axis=(1, 2)) & np.all(np.isfinite(qa), axis=1)
-    cond = np.full(N, np.inf)
-    if finite.any():
-        sv = np.linalg.svd(Ji[finite], compute_uv=False)
-        cond[finite] = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
-    inside = np.all((qa >= robot.qa_lower) & (qa <= robot.qa_upper), axis=1)
-    ok = finite & inside & (cond < cond_max)
-    reason = []
-    for n in range(N):
-        if ok[n]:
-            reason.append("")
-        elif not finite[n]:
-            reason.append("unreachable")
-        elif not inside[n]:
-            reason.append("actuator limit")
-        else:
-            reason.append(f"near-singular (cond {cond[n]:.3g})")
-    return WorkspaceCheck(ok, qa, cond, reason)
+def _joint_axis(model: pin.Model, jid: int) -> np.ndarray:
+    """Unit axis of a 1-DOF revolute or prismatic joint in its frame."""
+    jm = model.joints[jid]
+    sn = jm.shortname()
+    if sn.endswith("Unaligned"):
+        return np.asarray(jm.extract().axis, float)
+    if sn[-1] in "XYZ":
+        return np.eye(3)["XYZ".index(sn[-1])]
+    raise ValueError(f"joint '{model.names[jid]}' ({sn}) has no single axis")

@@ -49,9 +49,11 @@ class _Limb:
 class LimbIK:
     """Closed-form inverse kinematics for every actuated limb of a robot."""
 
-    def __init__(self, robot, limbs: list[_Limb]):
+    def __init__(self, robot, limbs: list[_Limb], R0: np.ndarray):
         self.robot = robot
         self.limbs = limbs
+        #: orientation of the task frame at the home pose (kept by translational mechanisms)
+        self.R0 = R0
 
     # ------------------------------------------------------------------------------------------
     @classmethod
@@ -59,13 +61,14 @@ class LimbIK:
         m = robot.model
         if not robot.loops:
             return None
-        pin.forwardKinematics(m, robot.data, robot.q_home)
-        oMt = robot.data.oMi[robot._task_joint] * robot._task_local
+        data = m.createData()  # a private Data: the robot's own is not touched
+        pin.forwardKinematics(m, data, robot.q_home)
+        oMt = data.oMi[robot.task_joint] * robot.task_placement
         limbs: list[_Limb | None] = [None] * robot.na
-        for e1, e2, limb in zip(robot._ends1, robot._ends2, robot.loop_limb):
-            if e2.joint == robot._task_joint:
+        for (e1, e2), limb in zip(robot.loop_ends, robot.loop_limb):
+            if e2.joint == robot.task_joint:
                 lim_end, plat_end = e1, e2
-            elif e1.joint == robot._task_joint:
+            elif e1.joint == robot.task_joint:
                 lim_end, plat_end = e2, e1
             else:
                 return None
@@ -75,7 +78,7 @@ class LimbIK:
             if limbs[ia] is not None:
                 continue  # parallelogram: one rod determines the slider
             # closing point in the task frame
-            oMp = robot.data.oMi[plat_end.joint] * plat_end.placement
+            oMp = data.oMi[plat_end.joint] * plat_end.placement
             c_plat = (oMt.inverse() * oMp).translation
             ja = m.getJointId(limb)
             chain = list(m.supports[lim_end.joint])[1:]
@@ -122,7 +125,7 @@ class LimbIK:
                 return None
         if any(lb is None for lb in limbs):
             return None
-        return cls(robot, limbs)  # type: ignore[arg-type]
+        return cls(robot, limbs, oMt.rotation.copy())  # type: ignore[arg-type]
 
     @staticmethod
     def _slider_roots(C: np.ndarray, U0: np.ndarray, d: np.ndarray, L: float) -> np.ndarray:
@@ -137,9 +140,7 @@ class LimbIK:
         """World closing points of every limb for task poses X (N, nx): (N, na, 3)."""
         Cp = np.array([lb.c_platform for lb in self.limbs])  # (na, 3)
         if self.robot.task_type == "position":
-            pin.forwardKinematics(self.robot.model, self.robot.data, self.robot.q_home)
-            R0 = (self.robot.data.oMi[self.robot._task_joint] * self.robot._task_local).rotation
-            return X[:, None, :3] + (Cp @ R0.T)[None]
+            return X[:, None, :3] + (Cp @ self.R0.T)[None]
         out = np.empty((len(X), len(self.limbs), 3))
         for n, x in enumerate(X):
             R = pin.rpy.rpyToMatrix(x[3:])

@@ -1,8 +1,10 @@
 """Gain tuning by Harmony Search on the paper's cost (eq. 52): Obj = ITAE + w_u mean|dF/dt|.
 
 Each harmony is a set of gains (the names in ``bounds``; the others from ``fixed`` or the
-controller defaults); each evaluation is one closed-loop simulation with
-:func:`p2us_pin.study.run_comparison`. ITAE [m s] on the Euclidean task error and mean|dF/dt| [N/s]
+controller defaults); each evaluation is one closed-loop simulation: the scenario's run spec of
+that controller with the gains and the horizon replaced, through the one run pipeline
+(:func:`p2us_pin.core.pipeline.run_one`), so tuning sees exactly the plant, reference, disturbance
+and sensing of the scenario. ITAE [m s] on the Euclidean task error and mean|dF/dt| [N/s]
 have different units: the paper adds them unweighted; ``du_weight`` (default 1e-4 s^2 m/N,
 an ASSUMPTION documented in docs/p2us.md) sets their balance. Gains the controller rejects (e.g.
 ABS's stability condition) and diverged runs cost ``PENALTY``.
@@ -15,12 +17,12 @@ suits gains whose plausible range spans several orders of magnitude (e.g. ABS's 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .harmony import harmony_search
-from .study import run_comparison
+from .pipeline import RunSpec, run_one
 
 PENALTY = 1e6
 
@@ -44,17 +46,59 @@ def tuning_objective(metrics: dict, du_weight: float) -> float:
     return float(metrics["itae"] + du_weight * metrics["mean_dforce"])
 
 
-def tune_gains(controller: str, nominal, plant, reference_fn, disturbance, bounds: dict, *,
-               fixed: dict | None = None, sim: dict | None = None, hsa: dict | None = None, seed: int = 0,
-               du_weight: float = 1e-4, log_scale=(), init=None) -> TuningResult:
-    """Harmony-Search the gains of ``controller`` (registry name) inside ``bounds`` {gain: (lo, hi)}.
+class TuningProblem:
+    """One controller of a scenario, evaluated on the scenario's first ``horizon`` seconds.
+
+    ``evaluate(gains) -> metrics`` runs the controller's spec with those gains (pure: a fresh plant,
+    reference and controller each time). ``controller`` is its registry name, ``na`` its size.
+    """
+
+    def __init__(self, spec: RunSpec, controller: str, na: int, horizon: float | None = None):
+        self.spec, self.controller, self.na, self.horizon = spec, controller, na, horizon
+
+    def spec_for(self, gains: dict) -> RunSpec:
+        run = {**self.spec.run, "gains": {k: (float(v) if np.isscalar(v) else list(v)) for k, v in gains.items()}}
+        if self.horizon is not None:
+            run["duration"] = float(self.horizon)
+        return replace(self.spec, run=run)
+
+    def evaluate(self, gains: dict) -> dict:
+        rec = run_one(self.spec_for(gains))
+        m = dict(rec["metrics"])
+        if rec.get("failure"):
+            m["failure"] = rec["failure"]
+        return m
+
+
+def tuning_problem(config, label: str, horizon: float | None = None) -> TuningProblem:
+    """The :class:`TuningProblem` of the controller ``label`` of a scenario (path, name, dict or config)."""
+    from .config.loader import coerce_config
+    from .errors import ConfigError
+    from .registry import get_kind
+
+    cfg = coerce_config(config)
+    labels = [c.display for c in cfg.controllers]
+    if label not in labels:
+        raise ConfigError(f"no controller labelled '{label}' in the scenario (labels: {', '.join(labels)})")
+    kind = get_kind(cfg.scenario.kind)
+    prepared = kind.prepare(cfg)
+    spec = next(s for s in prepared.specs if s.label == label and not s.run.get("study"))
+    entry = cfg.controllers[labels.index(label)]
+    nominal = prepared.context["nominal"]
+    return TuningProblem(spec, entry.name, nominal.na, horizon)
+
+
+def tune_gains(problem: TuningProblem, bounds: dict, *, fixed: dict | None = None, hsa: dict | None = None,
+               seed: int = 0, du_weight: float = 1e-4, log_scale=(), init=None) -> TuningResult:
+    """Harmony-Search the gains of ``problem.controller`` inside ``bounds`` {gain: (lo, hi)}.
 
     ``log_scale``: names of gains searched in log10 (see the module doc); ``hsa`` bandwidths are
     then in decades for those gains. ``init``: optional list of gain dicts placed first in the
     initial harmony memory (missing names: the box centre), e.g. published gains to start from.
     """
-    from controllers.registry import make_controller
+    from ..controllers.registry import make_controller
 
+    controller = problem.controller
     names = list(bounds)
     if not names:
         raise ValueError("tune_gains: give at least one gain to tune in bounds")
@@ -77,7 +121,7 @@ def tune_gains(controller: str, nominal, plant, reference_fn, disturbance, bound
         vals[is_log] = 10.0 ** vals[is_log]
         return {**fixed, **{k: float(v) for k, v in zip(names, vals)}}
 
-    make_controller(controller, fixed, nominal.na)  # validates the name and the fixed gains
+    make_controller(controller, fixed, problem.na)  # validates the name and the fixed gains
     h = {"hms": 6, "hmcr": 0.9, "par": 0.3, "iterations": 20, **(hsa or {})}
     bw = h.pop("bandwidth", 0.05 * (hi - lo))
     bw_min = h.pop("bandwidth_min", None)
@@ -87,10 +131,10 @@ def tune_gains(controller: str, nominal, plant, reference_fn, disturbance, bound
     def evaluate(x):
         gains = to_gains(x)
         try:
-            ctrl = make_controller(controller, gains, nominal.na)
+            make_controller(controller, gains, problem.na)
         except ValueError:
             return PENALTY, None
-        (_, m), = run_comparison(plant, nominal, {controller: ctrl}, reference_fn, disturbance, sim or {}).values()
+        m = problem.evaluate(gains)
         if "failure" in m or not np.isfinite(m["itae"]):
             return PENALTY, m
         return tuning_objective(m, du_weight), m
@@ -128,47 +172,36 @@ def default_bounds(gains: dict, fixed=("tau",), decades: float = 1.0) -> dict:
     return out
 
 
-def tune_scenario(config: dict | str, label: str, *, bounds: dict | None = None, horizon: float = 3.0,
+def tune_scenario(config, label: str, *, bounds: dict | None = None, horizon: float = 3.0,
                   seed: int = 0, hms: int = 15, iterations: int = 105, du_weight: float = 1e-4,
                   fixed=("tau",), start_from_config: bool = True) -> dict:
-    """Tune the controller ``label`` of a P2US-type scenario (a parsed TOML dict or a path).
+    """Tune the controller ``label`` of a tracking scenario (a path, a bundled name, a dict or a config).
 
     The scenario's plant, reference and disturbance are used for the first ``horizon`` seconds;
     gains are searched in log10 inside ``bounds`` (default: one decade either side of the config's
     gains), the config's own gains form the first harmony. Returns a JSON-ready dict with the
     settings (seed included), the evaluations, the wall time and the tuned gains.
     """
-    import tomllib
-    from pathlib import Path
-
+    from ..controllers.registry import lookup
+    from .config.loader import coerce_config
     from .errors import ConfigError
-    from .study import build_scenario
 
-    if not isinstance(config, dict):
-        with open(Path(config), "rb") as fh:
-            config = tomllib.load(fh)
-    entries = [c for c in config.get("controllers", []) if c.get("label", c.get("name")) == label]
-    if not entries:
-        known = [c.get("label", c.get("name")) for c in config.get("controllers", [])]
-        raise ConfigError(f"no controller labelled '{label}' in the scenario (labels: {', '.join(known)})")
-    entry = entries[0]
-    from controllers.registry import CONTROLLERS
-
-    cls = CONTROLLERS[entry["name"].upper()]
-    gains = {**cls.GAINS, **entry.get("gains", {})}
+    cfg = coerce_config(config)
+    t0 = time.perf_counter()
+    problem = tuning_problem(cfg, label, horizon)
+    entry = next(c for c in cfg.controllers if c.display == label)
+    cls = lookup(entry.name)
+    gains = {**cls.GAINS, **entry.gains}
     bounds = dict(bounds) if bounds else default_bounds(gains, fixed)
     bad = [k for k in bounds if k not in cls.GAINS]
     if bad:
-        raise ConfigError(f"controller '{entry['name']}' has no gain '{bad[0]}' (gains: {', '.join(cls.GAINS)})")
+        raise ConfigError(f"controller '{entry.name}' has no gain '{bad[0]}' (gains: {', '.join(cls.GAINS)})")
     fixed_vals = {k: v for k, v in gains.items() if k not in bounds}
-    t0 = time.perf_counter()
-    sc = build_scenario(config, duration=horizon)
     hsa = {"hms": hms, "iterations": iterations, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.3, "bandwidth_min": 0.03}
     init = [{k: float(np.mean(gains[k])) for k in bounds}] if start_from_config else None
-    r = tune_gains(entry["name"], sc.nominal, sc.plant, sc.reference, sc.disturbance, bounds, fixed=fixed_vals,
-                   sim={**sc.sim, "duration": horizon}, hsa=hsa, seed=seed, du_weight=du_weight,
+    r = tune_gains(problem, bounds, fixed=fixed_vals, hsa=hsa, seed=seed, du_weight=du_weight,
                    log_scale=tuple(bounds), init=init)
-    return {"scenario": config.get("scenario", {}).get("name", ""), "controller": entry["name"], "label": label,
+    return {"scenario": cfg.scenario.name, "controller": entry.name, "label": label,
             "horizon_s": horizon, "seed": seed, "hsa": hsa, "bounds": {k: list(v) for k, v in bounds.items()},
             "log_scale": list(r.log_scale), "du_weight": du_weight, "evaluations": r.evaluations,
             "penalised": sum(1 for _, v in r.evaluated if v >= PENALTY),

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..results import jsonable
+from ...core.errors import ConfigError
+from ...core.results import jsonable
 
 
 # --- config helpers ---------------------------------------------------------------------------------
@@ -376,8 +376,8 @@ def side_view(x: np.ndarray) -> dict:
 def write_motion_scene(path: Path, model: str, t, q, fps: int = 25, label: str = "gait") -> int:
     """scene.html of a motion of ``urdf/<model>.urdf`` (its URDF visuals) via :func:`p2us_pin.scene.scene_html`,
     with the hip trace and the ground; returns the size in bytes."""
-    from ..robot import load_robot
-    from ..scene import scene_html
+    from ...core.loading import load_robot
+    from ...core.scene import scene_html
     robot = load_robot(model)
     q = np.asarray(q, float)
     if q.shape[1] != robot.model.nq:

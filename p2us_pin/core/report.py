@@ -1,5 +1,6 @@
-"""``report.md`` of a results folder: the comparison table against the paper, the plots, the run
-conditions and every assumption marked ``ASSUMPTION`` in the scenario file."""
+"""``report.md`` of a tracking results folder: the run conditions, the metrics, the comparison with
+published figures (the sections of the scenario's registered comparison source, when it has one),
+the plots and every assumption marked ``ASSUMPTION`` in the scenario file."""
 
 from __future__ import annotations
 
@@ -50,7 +51,7 @@ def metrics_table(metrics_by: dict[str, dict]) -> list[str]:
 
 def paper_rows(rows: list[dict]) -> list[str]:
     if not rows:
-        return ["(no published figure for this scenario)"]
+        return ["(no published figure for this scenario: add a [comparison] table)"]
     lines = ["| quantity | controller | ours | paper | ours / paper |", "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r.get('quantity')} | {r.get('controller')} | {_fmt(r.get('ours'))} | "
@@ -80,7 +81,7 @@ def write_report(out: Path, results, cfg) -> Path:
           f"- master seed {cfg.scenario.seed}; wall time {_fmt(m.get('wall_s'))} s", ""]
     plan = m.get("plan")
     if plan:
-        how = f"Harmony Search, seed {plan.get('seed')}" if plan.get("kind", "hsa") == "hsa" else "explicit spline"
+        how = f"{plan.get('kind')}, seed {plan.get('seed')}" if plan.get("seed") is not None else str(plan.get("kind"))
         L += [f"Reference ({how}): feasible {plan.get('feasible')}, clearance {_fmt(plan.get('clearance'))} m, cost {_fmt(plan['cost'])}, "
               f"length {_fmt(plan['length'])} m, collision term {_fmt(plan['collision'])}, "
               f"planning time {_fmt(plan['wall_s'])} s.", ""]
@@ -91,7 +92,15 @@ def write_report(out: Path, results, cfg) -> Path:
     L += ["## Results", "", "Euclidean task-space position error |x - x_ref| [m], efforts [N]; "
           "ITAE = int t|e| dt, IASE = int |e|^2 dt, ITASE = int t|e|^2 dt.", ""]
     L += metrics_table(results.controllers) + [""]
-    L += ["## Comparison with the paper", ""] + paper_rows(results.paper_comparison) + [""]
+    comp = getattr(cfg, "comparison", None)
+    if comp is not None:
+        from . import registry
+
+        src = registry.get_comparison(comp.source)
+        title = getattr(src, "title", comp.source)
+        section = getattr(src, "report_section", None)
+        L += [f"## Comparison with {title}", ""]
+        L += (section(comp.case, results.paper_comparison) if section else paper_rows(results.paper_comparison)) + [""]
     sweep = m.get("sweep")
     if sweep:
         L += ["## Uncertainty sweep", "", "| controller | " + " | ".join(f"STD @ {lv:g}" for lv in sweep["levels"]) + " |",
@@ -109,7 +118,7 @@ def write_report(out: Path, results, cfg) -> Path:
     asm = assumptions(cfg.source)
     L += ["## Assumptions", ""]
     L += [f"- {a}" for a in asm] if asm else ["- none marked in the scenario file"]
-    L += ["- The task-space error norm is the Euclidean position error (the paper does not state it).", ""]
+    L += ["- The task-space error norm is the Euclidean position error.", ""]
     p = Path(out) / "report.md"
     p.write_text("\n".join(L) + "\n")
     return p

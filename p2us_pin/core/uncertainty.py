@@ -2,20 +2,19 @@
 
 Random level X: every moving body's mass and rotational inertia multiplied by its own factor drawn
 from U[1 - X, 1 + X] (numpy ``default_rng(seed)``, one factor per Pinocchio body, in joint order).
-Named sets (:data:`PARAMETER_SETS`) scale bodies by name prefix. The controller keeps the nominal model.
+Named sets (registered by families in :data:`p2us_pin.core.registry.PARAMETER_SETS`, plus the generic
+``heavy`` / ``light``: every body x1.3 / x0.7) scale bodies by name prefix. The controller keeps the
+nominal model.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-#: named plant deviations: {name: {body-name prefix: factor}} (unlisted bodies keep factor 1)
-PARAMETER_SETS: dict[str, dict[str, float]] = {
-    "heavy_platform": {"platform": 1.3},  # a 30 % heavier payload
-    "heavy": {"": 1.3},  # everything 30 % heavier
-    "light": {"": 0.7},  # everything 30 % lighter
-    "heavy_sliders": {"slider": 1.3},
-}
+from .registry import PARAMETER_SETS, register_parameter_set
+
+register_parameter_set("heavy", {"": 1.3})  # everything 30 % heavier (a systematic plant error)
+register_parameter_set("light", {"": 0.7})  # everything 30 % lighter
 
 
 def random_factors(nbodies: int, level: float, seed: int) -> np.ndarray:

@@ -8,10 +8,17 @@ O(dt^5) drift of each step, so the loop residual stays at round-off and the ener
 RK4 truncation error. ``"semi_implicit"`` (Euler with Baumgarte stabilisation, no projection) is
 kept as the common low-order reference.
 
+Constraint sets with kinds Pinocchio's ``constraintDynamics`` does not know (revolute loops, rolling
+wheels) use :meth:`Robot.constrained_acceleration` instead; projection acts on the holonomic rows
+for q and on every row for v.
+
 Control runs at ``control_dt`` (a multiple of ``dt``) with zero-order hold between ticks.
-A controller is any callable ``controller(t, state, terms, ref) -> tau_a`` (see
-:mod:`controllers.base`); ``terms`` are the reduced terms of the *controller's* model ``nominal``
-at the measured state, so plant and controller models may differ.
+A controller is any callable ``controller(t, state, terms, ref) -> command`` (see
+:mod:`p2us_pin.controllers.base`); ``terms`` are the reduced terms of the *controller's* model
+``nominal`` at the measured state (None for a controller whose ``consumes`` is ``"none"``), so
+plant and controller models may differ. An :class:`~p2us_pin.core.actuation.Actuation` model maps
+the command to actuator efforts and may carry its own states (integrated once per plant step,
+before the mechanical step, which holds the efforts); without one the command is the efforts.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ class State:
     v: np.ndarray  # full velocity (nv,)
     qa: np.ndarray  # actuated positions (na,)
     va: np.ndarray  # actuated velocities (na,)
+    xa: np.ndarray | None = None  # actuator states (e.g. chamber pressures), when the plant has them
 
 
 @dataclass
@@ -86,6 +94,9 @@ class SimulationLog:
     qa_ref: np.ndarray | None = None
     wall_s: float = 0.0
     meta: dict = field(default_factory=dict)
+    #: actuator states (n, n_xa) and the controller's commands (n, n_u), when an actuation model has them
+    xa: np.ndarray | None = None
+    command: np.ndarray | None = None
 
     @property
     def energy(self) -> np.ndarray:
@@ -104,6 +115,9 @@ class SimulationLog:
         if self.x_ref is not None:
             out["x_ref"] = self.x_ref
             out["qa_ref"] = self.qa_ref
+        for k in ("xa", "command"):
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
         return out
 
 
@@ -114,7 +128,7 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     X = np.empty((n, robot.nx))
     K = np.empty(n)
     U = np.empty(n)
-    tj, tl = robot._task_joint, robot._task_local
+    tj, tl = robot.task_joint, robot.task_placement
     for i in range(n):
         K[i] = pin.computeKineticEnergy(m, d, log.q[i], log.v[i])  # also places every joint
         Mt = d.oMi[tj] * tl
@@ -140,6 +154,7 @@ def simulate(
     reference: Callable[[float], Reference] | None = None,
     disturbance: Callable[[float, np.ndarray, np.ndarray], np.ndarray] | None = None,
     spring: JointSpring | None = None,
+    actuation=None,
     integrator: str = "rk4",
     residual_tol: float = 1e-6,
     check_limits: bool = True,
@@ -154,6 +169,7 @@ def simulate(
     ``reference``: ``reference(t) -> Reference`` handed to the controller and logged.
     ``disturbance``: ``disturbance(t, qa, va) -> tau_a`` added to the actuator efforts (continuous in time).
     ``spring``: optional actuated-joint springs (part of the plant, counted in the energy).
+    ``actuation``: an :class:`~p2us_pin.core.actuation.Actuation` (None: the command is the efforts).
 
     Raises :class:`SimulationDiverged` (with ``.log`` up to the last good step) on NaN, loss of
     loop closure (residual above ``residual_tol``) or an actuated joint leaving its limits.
@@ -189,7 +205,20 @@ def simulate(
     tau_a = np.zeros(robot.na)
     tau_full = np.zeros(robot.nv)  # generalized force buffer (actuated rows only are written)
     cms, cds, prox = robot.constraint_models, robot.constraint_datas, robot.prox
-    has_loops = len(cms) > 0
+    has_loops = robot.nc > 0
+    native = robot.native
+    consumes = getattr(controller, "consumes", "reduced")
+    if actuation is not None:
+        expects = getattr(controller, "commands", "effort")
+        if controller is not None and expects != actuation.command:
+            raise ValueError(f"controller '{getattr(controller, 'name', controller)}' commands '{expects}' but the "
+                             f"plant's actuation takes '{actuation.command}'")
+        xa = actuation.initial_state(robot, q, v)
+        XA = np.zeros((n + 1, len(xa)))
+        UC = np.zeros((n + 1, actuation.n_commands(robot)))
+        command = np.zeros(actuation.n_commands(robot))
+    else:
+        xa = None
 
     def accel(tt, qq, vv, dist=None):
         """Plant acceleration (nv,) with the held efforts, disturbance and springs at one RK4 stage."""
@@ -200,7 +229,9 @@ def simulate(
             f = f + spring.force(qq[iq])
         tau_full[ia] = f
         if has_loops:
-            return pin.constraintDynamics(m, robot.data, qq, vv, tau_full, cms, cds, prox)
+            if native:
+                return pin.constraintDynamics(m, robot.data, qq, vv, tau_full, cms, cds, prox)
+            return robot.constrained_acceleration(qq, vv, tau_full)
         return pin.aba(m, robot.data, qq, vv, tau_full)
 
     # velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
@@ -228,7 +259,7 @@ def simulate(
     t0 = time.perf_counter()
     last = 0
     failure = None
-    res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0  # exact at t = 0
+    res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0  # exact at t = 0
     h = dt
     try:
         for k in range(n + 1):
@@ -252,22 +283,31 @@ def simulate(
                 if ref.x is not None:
                     XR[k] = ref.x
             if controller is not None and k % ctrl_every == 0:
-                state = State(t, q, v, qa.copy(), va.copy())
+                state = State(t, q, v, qa.copy(), va.copy(), None if xa is None else xa.copy())
                 try:
-                    terms = nominal.reduced_terms(q, v)
+                    terms = nominal.reduced_terms(q, v) if consumes == "reduced" else None
                 except Exception as exc:  # singular state: stop, keep the log
                     failure = f"simulation stopped at t = {t:.4f} s: {exc}"
                     break
-                tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-                if not np.isfinite(tau_a.sum()):
-                    failure = diverged(t, "the controller returned a non-finite effort")
-                    break
+                if actuation is None:
+                    tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
+                    if not np.isfinite(tau_a.sum()):
+                        failure = diverged(t, "the controller returned a non-finite effort")
+                        break
+                else:
+                    command = np.asarray(controller(t, state, terms, ref), float).reshape(-1)
+                    if not np.isfinite(command.sum()):
+                        failure = diverged(t, "the controller returned a non-finite command")
+                        break
+            if actuation is not None:
+                XA[k], UC[k] = xa, command
+                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float).reshape(robot.na)
             TAU[k] = tau_a
             d1 = None
             if disturbance is not None:
                 d1 = DIST[k] = disturbance(t, qa, va)
             if k == n:
-                RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+                RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
                 if RES[k] > residual_tol:
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                 break
@@ -305,7 +345,9 @@ def simulate(
                 a = accel(t, q, v, d1)
                 v = v + dt * a
                 q = pin.integrate(m, q, dt * v)
-                res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nc else 0.0
+                res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
+            if actuation is not None:  # actuator states over the step, from the state at its start
+                xa = actuation.step(t, h, Q[k], V[k], xa, command)
             if bar is not None:
                 bar.update(1)
     finally:
@@ -320,6 +362,7 @@ def simulate(
         x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,
         meta={"integrator": integrator, "dt": dt, "control_dt": dt * ctrl_every, "steps": end - 1,
               "completed": failure is None},
+        xa=None if xa is None else XA[:end], command=None if xa is None else UC[:end],
     )
     _finalize(robot, log, spring)
     if failure is not None:

@@ -1,15 +1,23 @@
 """URDF in, Pinocchio model out: the one way robots enter p2us-pin.
 
-A URDF describes a kinematic *tree*. Closed-loop mechanisms add three documented extension elements
+A URDF describes a kinematic *tree*. Constrained mechanisms add documented extension elements
 (see ``docs/urdf_extensions.md``), which urdfdom and other URDF tools ignore:
 
-``<loop name="..." type="ball|weld">``
+``<loop name="..." type="ball|weld|revolute">``
     closes a loop between two links: two ``<link name="..."><origin xyz="..." rpy="..."/></link>``
     children give the closing frame on each link (``ball`` = coincident points, 3 rows;
-    ``weld`` = coincident frames, 6 rows).
+    ``weld`` = coincident frames, 6 rows; ``revolute`` = coincident points and hinge axes, 5 rows,
+    with ``<axis xyz="..."/>`` the hinge axis in the closing frames, default z).
+``<contact name="..." link="..." type="point" [mu="..."] [plane="xz"]>``
+    a unilateral point contact with the ground z = 0 (an optional ``<origin>`` child places the
+    point on the link; ``plane="xz"`` for sagittal-plane models).
+``<rolling name="..." wheel="JOINT" radius="..."/>``
+    the wheel turned by revolute joint JOINT rolls without slip on the ground (velocity constraint).
+``<independent joints="j1 j2 ..."/>``
+    optional: the independent coordinates (default: the actuated ones when they span the mobility).
 ``<transmission>``
     the standard ROS element; every ``<joint name>`` it names is actuated (1-DOF joints only).
-    A URDF without any transmission actuates every 1-DOF joint (a serial arm).
+    A URDF without any transmission and without constraints actuates every 1-DOF joint (a serial arm).
 ``<task_frame link="..." type="position|pose"/>``
     the end-effector link and what the task space is (3-vector, or position + roll-pitch-yaw).
 """
@@ -44,7 +52,8 @@ ERD_ROBOTS = {
 
 @dataclass(frozen=True)
 class LoopSpec:
-    """A loop-closure element: ``type`` is "ball" or "weld"; placements are in the links' frames."""
+    """A loop-closure element: ``type`` is "ball", "weld" or "revolute"; placements are in the links'
+    frames; ``axis`` the hinge axis of a revolute loop in the closing frames."""
 
     name: str
     type: str
@@ -52,6 +61,27 @@ class LoopSpec:
     placement1: pin.SE3
     link2: str
     placement2: pin.SE3
+    axis: tuple = (0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ContactSpec:
+    """A ``<contact>`` element: a unilateral point contact of ``link`` (at ``placement``) with the ground."""
+
+    name: str
+    link: str
+    placement: pin.SE3
+    plane_rows: tuple = (0, 1, 2)
+    mu: float = float("nan")
+
+
+@dataclass(frozen=True)
+class RollingSpec:
+    """A ``<rolling>`` element: the wheel of revolute joint ``wheel`` rolls without slip (radius [m])."""
+
+    name: str
+    wheel: str
+    radius: float
 
 
 @dataclass
@@ -66,6 +96,9 @@ class URDFDescription:
     task_type: str = "position"
     package_dirs: list[str] = field(default_factory=list)
     name: str = ""
+    contacts: list[ContactSpec] = field(default_factory=list)
+    rolling: list[RollingSpec] = field(default_factory=list)
+    independent: list[str] | None = None
 
 
 def erd_robots_dir() -> Path:
@@ -79,10 +112,20 @@ def erd_robots_dir() -> Path:
 
 def bundled_dir() -> Path:
     """Folder of the bundled URDFs: package data when installed, ``urdf/`` in a source checkout."""
-    pkg = Path(__file__).resolve().parent / "bundled_urdf"
-    if (pkg / "p2us.urdf").is_file():
-        return pkg
-    return Path(__file__).resolve().parents[1] / "urdf"
+    return _package_data_dir("p2us_pin.bundled_urdf", "urdf", "p2us.urdf")
+
+
+def _package_data_dir(package: str, source_folder: str, probe: str) -> Path:
+    """A data package's folder (installed, or mapped by an editable install), else the source checkout's."""
+    try:
+        import importlib.resources as ir
+
+        d = Path(str(ir.files(package)))
+        if (d / probe).is_file():
+            return d
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parents[2] / source_folder
 
 
 def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
@@ -126,13 +169,24 @@ def _capture_stderr():
         buf.close()
 
 
+def _numbers(text: str, n: int, what: str) -> np.ndarray:
+    """``n`` finite numbers from a space-separated attribute; ValueError naming ``what`` otherwise."""
+    try:
+        a = np.array([float(c) for c in str(text).split()])
+    except ValueError:
+        raise ValueError(f"{what} = {text!r}: not {n} numbers") from None
+    if a.shape != (n,):
+        raise ValueError(f"{what} = {text!r}: need {n} numbers")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} = {text!r}: numbers must be finite")
+    return a
+
+
 def _origin(el: ET.Element | None) -> pin.SE3:
     if el is None:
         return pin.SE3.Identity()
-    xyz = np.array([float(c) for c in el.get("xyz", "0 0 0").split()])
-    rpy = np.array([float(c) for c in el.get("rpy", "0 0 0").split()])
-    if xyz.shape != (3,) or rpy.shape != (3,):
-        raise ValueError("origin needs three numbers in xyz and rpy")
+    xyz = _numbers(el.get("xyz", "0 0 0"), 3, "origin xyz")
+    rpy = _numbers(el.get("rpy", "0 0 0"), 3, "origin rpy")
     return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
 
 
@@ -172,8 +226,8 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
     for el in root.findall("loop"):
         name = el.get("name") or f"loop{len(loops)}"
         kind = el.get("type", "ball")
-        if kind not in ("ball", "weld"):
-            raise LoopError(f"{path}: loop '{name}' has type '{kind}'; use 'ball' or 'weld'")
+        if kind not in ("ball", "weld", "revolute"):
+            raise LoopError(f"{path}: loop '{name}' has type '{kind}'; use 'ball', 'weld' or 'revolute'")
         ends = el.findall("link")
         if len(ends) != 2:
             raise LoopError(f"{path}: loop '{name}' needs exactly two <link> children, found {len(ends)}")
@@ -191,7 +245,58 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
             names.append(ln)
         if names[0] == names[1]:
             raise LoopError(f"{path}: loop '{name}' closes link '{names[0]}' on itself")
-        loops.append(LoopSpec(name, kind, names[0], places[0], names[1], places[1]))
+        axis = (0.0, 0.0, 1.0)
+        if kind == "revolute" and el.find("axis") is not None:
+            try:
+                axis = tuple(_numbers(el.find("axis").get("xyz", ""), 3, "axis xyz"))
+            except ValueError as exc:
+                raise LoopError(f"{path}: loop '{name}': {exc}") from None
+            if np.linalg.norm(axis) < 1e-12:
+                raise LoopError(f"{path}: loop '{name}': the hinge axis is zero; give a direction, e.g. <axis xyz=\"0 0 1\"/>")
+        loops.append(LoopSpec(name, kind, names[0], places[0], names[1], places[1], axis))
+
+    contacts: list[ContactSpec] = []
+    for el in root.findall("contact"):
+        name = el.get("name") or f"contact{len(contacts)}"
+        ln = el.get("link")
+        if ln not in links:
+            raise LoopError(f"{path}: contact '{name}' names unknown link '{ln}'{_did_you_mean(str(ln), links)}")
+        kind = el.get("type", "point")
+        if kind != "point":
+            raise LoopError(f"{path}: contact '{name}' has type '{kind}'; use 'point'")
+        plane = el.get("plane", "xyz")
+        if plane not in ("xyz", "xz"):
+            raise LoopError(f"{path}: contact '{name}' has plane '{plane}'; use 'xyz' or 'xz'")
+        try:
+            mu = float(el.get("mu", "nan"))
+            place = _origin(el.find("origin"))
+        except ValueError as exc:
+            raise LoopError(f"{path}: contact '{name}': {exc}") from None
+        contacts.append(ContactSpec(name, ln, place, (0, 1, 2) if plane == "xyz" else (0, 2), mu))
+
+    rolling: list[RollingSpec] = []
+    for el in root.findall("rolling"):
+        name = el.get("name") or f"rolling{len(rolling)}"
+        jn = el.get("wheel")
+        if jn not in joints:
+            raise LoopError(f"{path}: rolling '{name}' names unknown joint '{jn}'{_did_you_mean(str(jn), joints)}")
+        if joints[jn].get("type") not in ("revolute", "continuous"):
+            raise LoopError(f"{path}: rolling '{name}': wheel joint '{jn}' must be revolute or continuous")
+        try:
+            radius = float(el.get("radius", "nan"))
+        except ValueError:
+            radius = float("nan")
+        if not (np.isfinite(radius) and radius > 0):
+            raise LoopError(f"{path}: rolling '{name}' needs a positive finite radius [m], got {el.get('radius')!r}")
+        rolling.append(RollingSpec(name, jn, radius))
+
+    independent = None
+    ind = root.find("independent")
+    if ind is not None:
+        independent = ind.get("joints", "").split()
+        for jn in independent:
+            if jn not in joints:
+                raise ActuationError(f"{path}: <independent> names unknown joint '{jn}'{_did_you_mean(jn, joints)}")
 
     actuated: list[str] = []
     for tr in root.findall("transmission"):
@@ -207,7 +312,7 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
                     "only prismatic and revolute joints can"
                 )
             actuated.append(jn)
-    if not root.findall("transmission"):
+    if not root.findall("transmission") and not (loops or contacts or rolling):
         actuated = [
             model.names[i] for i in range(1, model.njoints)
             if model.joints[i].nv == 1 and model.joints[i].nq == 1
@@ -224,7 +329,8 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
             raise URDFError(f"{path}: task_frame type '{task_type}'; use 'position' or 'pose'")
 
     _check_inertias(path, model, root)
-    return URDFDescription(path, model, loops, actuated, task_link, task_type, package_dirs, root.get("name", ""))
+    return URDFDescription(path, model, loops, actuated, task_link, task_type, package_dirs, root.get("name", ""),
+                           contacts, rolling, independent)
 
 
 def _check_inertias(path: Path, model: pin.Model, root: ET.Element) -> None:

@@ -1,5 +1,9 @@
 """Published figures of Mazare & Taghizadeh 2019 and side-by-side tables with our results.
 
+Registered as the comparison source ``mazare2019`` (``[comparison] source = "mazare2019"``, ``case`` one
+of ``maneuver1`` (Fig. 10, Table 3), ``maneuver2`` (Fig. 13, Table 5) or ``uncertainty`` (Table 4,
+with the maneuver 1 cells)).
+
 Units as published (presumably m and s; the error norm is not stated, we use the Euclidean
 end-effector position error): ITAE [m s^2], IASE [m^2 s], ITASE [m^2 s^2], STD [m], RMS [mm].
 ``ratio`` = ours / paper (None where the paper gives no number).
@@ -35,17 +39,6 @@ PAPER = {
 TABLE_NAMES = {"maneuver1": ("Fig. 10", "Table 3"), "maneuver2": ("Fig. 13", "Table 5")}
 
 
-def _maneuver(scenario_name: str) -> str | None:
-    s = scenario_name.lower()
-    if "uncertainty" in s or "sweep" in s:
-        return "uncertainty"
-    if "maneuver2" in s or "maneuver_2" in s:
-        return "maneuver2"
-    if "maneuver1" in s or "maneuver_1" in s:
-        return "maneuver1"
-    return None
-
-
 def _row(quantity, ctrl, ours, paper):
     ratio = None
     if ours is not None and paper not in (None, 0) and math.isfinite(ours):
@@ -68,8 +61,11 @@ def _labels(*dicts) -> list[str]:
     return ["FL", "SM", "ABS", *extra]
 
 
-def paper_table(scenario_name: str, metrics_by_label: dict, sweep: dict | None = None) -> list[dict]:
-    """Rows {"quantity", "controller", "ours", "paper", "ratio"} for every published cell of the scenario.
+CASES = ("maneuver1", "maneuver2", "uncertainty")
+
+
+def paper_table(case: str, metrics_by_label: dict, sweep: dict | None = None) -> list[dict]:
+    """Rows {"quantity", "controller", "ours", "paper", "ratio"} for every published cell of ``case``.
 
     ``metrics_by_label``: {label: metrics dict of :func:`p2us_pin.metrics.tracking_metrics`} (labels
     matched case-insensitively to FL / SM / ABS; a label "ABS-<tag>", e.g. ABS-HS with re-tuned
@@ -77,7 +73,9 @@ def paper_table(scenario_name: str, metrics_by_label: dict, sweep: dict | None =
     :func:`p2us_pin.study.uncertainty_sweep` (Table 4). Uncertainty scenarios also compare the
     maneuver 1 cells when metrics are given.
     """
-    kind = _maneuver(scenario_name)
+    if case not in CASES:
+        raise ValueError(f"unknown case '{case}' of mazare2019; use one of {', '.join(CASES)}")
+    kind = case
     ours = {_canon(k): v for k, v in (metrics_by_label or {}).items()}
     rows: list[dict] = []
     man = "maneuver1" if kind == "uncertainty" else kind
@@ -120,3 +118,17 @@ def format_table(rows: list[dict]) -> str:
     for r in rows:
         lines.append(f"{r['quantity']:<38} {r['controller']:<6} {f(r['ours']):>11} {f(r['paper']):>11} {f(r['ratio']):>9}")
     return "\n".join(lines)
+
+
+class Mazare2019:
+    """The comparison source ``mazare2019`` (see the module docstring)."""
+
+    title = "Mazare & Taghizadeh 2019"
+    cases = CASES
+    module = ""
+
+    def rows(self, case: str, metrics_by_label: dict, sweep: dict | None = None) -> list[dict]:
+        return paper_table(case, metrics_by_label, sweep)
+
+    def format(self, rows: list[dict]) -> str:
+        return format_table(rows)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..urdf_io import bundled_dir
+from ...core.urdf_io import bundled_dir
 
 URDF_DIR = bundled_dir()
 KELLY5_URDF = URDF_DIR / "kelly5.urdf"
@@ -31,7 +31,7 @@ PLANE_ROWS = [0, 2]
 
 def load_model(path: str | Path) -> pin.Model:
     """The Pinocchio model of a walker URDF, read through the project's one URDF entry point."""
-    from ..urdf_io import read_urdf
+    from ...core.urdf_io import read_urdf
 
     path = Path(path)
     if not path.is_file():

@@ -1,0 +1,66 @@
+"""The Python API: every command of the command line is one call here.
+
+``run(config)`` runs a scenario of any registered kind and writes its results folder;
+``load_results(dir)`` reads one back; ``tune(config, label)`` Harmony-Searches a controller's gains;
+``list_registered()`` says what robots, configs, controllers, kinds and sources exist.
+Importing this module registers the bundled families (and installed ones, by entry point).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from . import families as _families  # noqa: F401  (registers the bundled families)
+from .core import registry
+from .core import tracking as _tracking  # noqa: F401  (registers the core's tracking kind)
+from .core.config.loader import coerce_config, load_config, validate_config
+from .core.errors import SimulationDiverged
+from .core.pipeline import RunSpec, execute, run_one
+from .core.results import Results, load_results
+from .core.tuning import tune_scenario
+
+registry.load_entry_points()
+
+
+def run(config_or_path: Any, out: str | os.PathLike | None = None, *, progress: bool = False,
+        executor=None) -> Results:
+    """Run a scenario and write its results folder; returns :class:`~p2us_pin.core.results.Results`.
+
+    ``config_or_path``: a TOML path, a bundled config name (e.g. ``"p2us_maneuver1"``), a dict of
+    tables or a validated config. ``out``: the folder (default ``<outputs.dir>/<scenario>-<timestamp>``).
+
+    Raises :class:`~p2us_pin.core.errors.SimulationDiverged` after writing everything if a run diverged
+    (``exc.results`` holds the Results with the partial logs).
+    """
+    cfg = coerce_config(config_or_path)
+    results = execute(cfg, out, write=True, progress=progress, executor=executor)
+    if results.failures:
+        lab, msg = next(iter(results.failures.items()))
+        msg = msg[len(lab) + 2:] if msg.startswith(f"{lab}: ") else msg
+        exc = SimulationDiverged(f"controller '{lab}': {msg} (partial logs saved in {results.out})",
+                                 results.logs.get(lab))
+        exc.results = results  # type: ignore[attr-defined]
+        raise exc
+    return results
+
+
+def tune(config_or_path: Any, label: str, **kw) -> dict:
+    """:func:`p2us_pin.core.tuning.tune_scenario` (``p2us-pin tune``)."""
+    return tune_scenario(coerce_config(config_or_path), label, **kw)
+
+
+def list_registered() -> dict:
+    """Bundled robots and configs, registered controllers, scenario kinds, reference kinds and sources."""
+    from .controllers.registry import CONTROLLERS
+    from .core.config.bundled import list_bundled_configs
+    from .core.urdf_io import BUNDLED
+
+    return {"robots": list(BUNDLED), "configs": list_bundled_configs(), "controllers": sorted(CONTROLLERS),
+            "scenario_kinds": {k: v.description for k, v in sorted(registry.SCENARIO_KINDS.items())},
+            "reference_kinds": sorted(registry.REFERENCE_KINDS), "comparisons": sorted(registry.COMPARISONS),
+            "families": {k: f.description for k, f in sorted(registry.FAMILIES.items())}}
+
+
+__all__ = ["RunSpec", "Results", "coerce_config", "execute", "list_registered", "load_config", "load_results",
+           "run", "run_one", "tune", "validate_config"]

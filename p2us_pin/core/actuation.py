@@ -1,0 +1,56 @@
+"""Actuation models: what a controller commands -> actuator efforts on the plant, with actuator states.
+
+The mechanical plant takes actuator efforts ``tau_a`` (na,) [N or N m], applied as ``tau = B tau_a``.
+An actuation model sits between the controller and those efforts:
+
+* ``command`` — the kind of command it accepts (``"effort"``, ``"valve"``, ``"wheel_torque"``...); a
+  controller declares the same string in its ``commands`` attribute;
+* ``initial_state(robot, q, v) -> xa`` — its own states (e.g. spool positions and chamber
+  pressures of hydraulic cylinders), empty for an ideal actuator;
+* ``force(t, q, v, xa, u) -> tau_a`` — the efforts it applies at state (q, v, xa) for command u;
+* ``step(t, dt, q, v, xa, u) -> xa`` — its states one plant step later (it may sub-step stiff
+  dynamics internally); the simulator calls it once per plant step with the state at the start.
+
+:class:`JointEffort` is the ideal actuator (the command is the efforts, optionally saturated).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Actuation:
+    """Base class: an ideal, stateless mapping command -> efforts (override what you need)."""
+
+    command: str = "effort"
+
+    def n_commands(self, robot) -> int:
+        return robot.na
+
+    def initial_state(self, robot, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.zeros(0)
+
+    def force(self, t: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.asarray(u, float)
+
+    def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return xa
+
+    def params(self) -> dict:
+        return {"kind": type(self).__name__, "command": self.command}
+
+
+class JointEffort(Actuation):
+    """Ideal joint actuators: tau_a = clip(u, -limit, limit) (``limit`` None: no saturation)."""
+
+    command = "effort"
+
+    def __init__(self, limit: np.ndarray | float | None = None):
+        self.limit = None if limit is None else np.asarray(limit, float)
+
+    def force(self, t, q, v, xa, u):
+        u = np.asarray(u, float)
+        return u if self.limit is None else np.clip(u, -self.limit, self.limit)
+
+    def params(self) -> dict:
+        return {"kind": "JointEffort", "limit": None if self.limit is None else np.atleast_1d(self.limit).tolist()}

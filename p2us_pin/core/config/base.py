@@ -1,0 +1,180 @@
+"""The config system's base: strict tables, key checking with did-you-mean, one-line errors.
+
+Every scenario file is TOML validated into a pydantic v2 model. Every problem is reported as one
+:class:`~p2us_pin.core.errors.ConfigError` line that names the file, the key path
+(``controllers[1].gains.lam``), the bad value and what is allowed; an unknown key gets a
+did-you-mean suggestion at every level, including inside the tables of a discriminated union
+(a table with a ``kind`` key whose allowed keys depend on that kind).
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Union, get_args, get_origin
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from ..errors import ConfigError
+
+
+class Strict(BaseModel):
+    """Base of every table: unknown keys are errors; values are type-checked."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=False)
+
+
+def did_you_mean(word: str, options) -> str:
+    close = difflib.get_close_matches(str(word), [str(o) for o in options], n=1, cutoff=0.5)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+def fmt_path(loc) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "<top level>"
+
+
+def _union_members(annotation) -> list:
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return _union_members(get_args(annotation)[0])
+    if origin is Union or str(origin) == "types.UnionType":
+        out = []
+        for a in get_args(annotation):
+            out += _union_members(a)
+        return out
+    return [annotation]
+
+
+def _kind_of(model: type[BaseModel]) -> tuple | None:
+    """Allowed values of a model's ``kind`` field when it is a Literal (a union member's tag)."""
+    f = model.model_fields.get("kind")
+    if f is None or get_origin(f.annotation) is None or str(get_origin(f.annotation)) != "typing.Literal":
+        return None
+    return get_args(f.annotation)
+
+
+def model_of(annotation, raw: Any = None):
+    """(BaseModel class, is_list) inside an annotation (Model, list[Model], Model | None, a union of
+    models discriminated by their ``kind`` Literal: the member whose kind matches ``raw``)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation, False
+    origin = get_origin(annotation)
+    if origin is Annotated:
+        return model_of(get_args(annotation)[0], raw)
+    if origin is list:
+        m, _ = model_of(get_args(annotation)[0], raw[0] if isinstance(raw, list) and raw else None)
+        return m, m is not None
+    members = [a for a in _union_members(annotation) if isinstance(a, type) and issubclass(a, BaseModel)]
+    if len(members) > 1 and isinstance(raw, dict) and "kind" in raw:
+        for mm in members:
+            kinds = _kind_of(mm)
+            if kinds is not None and raw["kind"] in kinds:
+                return mm, False
+        return None, False
+    if members:
+        return members[0], False
+    return None, False
+
+
+def check_keys(model: type[BaseModel], raw: Any, loc: tuple = ()) -> None:
+    """Reject unknown keys recursively with a did-you-mean suggestion."""
+    if not isinstance(raw, dict):
+        return
+    fields = {k: f for k, f in model.model_fields.items() if not (f.exclude is True)}
+    for key, val in raw.items():
+        if key not in fields:
+            allowed = ", ".join(fields)
+            raise ConfigError(f"{fmt_path(loc + (key,))}: unknown key{did_you_mean(key, fields)} "
+                              f"(allowed in {fmt_path(loc) if loc else 'the top level'}: {allowed})")
+        ann = fields[key].annotation
+        if get_origin(ann) is list and isinstance(val, list):
+            for i, item in enumerate(val):
+                sub, _ = model_of(get_args(ann)[0], item)
+                if sub is not None:
+                    check_keys(sub, item, loc + (key, i))
+            continue
+        sub, is_list = model_of(ann, val)
+        if sub is not None and not is_list:
+            check_keys(sub, val, loc + (key,))
+
+
+def short(value: Any, n: int = 60) -> str:
+    s = repr(value)
+    return s if len(s) <= n else s[: n - 3] + "..."
+
+
+def validation_message(exc: ValidationError, scenario_tags=(), union_fields: dict | None = None) -> str:
+    """One line from pydantic's first error: key path, value, reason.
+
+    Discriminated unions add their tag to pydantic's error location: ``scenario_tags`` (the scenario
+    kinds, first element) and ``union_fields`` (``{field name: tags}`` of union-valued tables such
+    as ``reference``) are dropped from the printed key path.
+    """
+    err = exc.errors(include_url=False)[0]
+    loc = [p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    if loc and isinstance(loc[0], str) and loc[0] in scenario_tags:
+        loc = loc[1:]
+    union_fields = union_fields or {}
+    loc = [p for i, p in enumerate(loc)
+           if not (i > 0 and isinstance(p, str) and p in union_fields.get(str(loc[i - 1]), ()))]
+    path = fmt_path(loc)
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if err["type"] == "missing":
+        return f"{path}: required key is missing"
+    inp = err.get("input")
+    if isinstance(inp, dict) and err["type"].startswith("value_error"):
+        return f"{path}: {msg}"
+    return f"{path} = {short(inp)}: {msg}"
+
+
+def read_toml(path: str | os.PathLike) -> dict:
+    """Parse a TOML file; syntax errors become one-line ConfigErrors with line and column."""
+    from .bundled import bundled_config_path
+
+    p = Path(path)
+    if not p.is_file():
+        hint = ""
+        if not p.suffix and bundled_config_path(str(path)) is not None:
+            hint = f" (a bundled config of that name exists: {bundled_config_path(str(path))})"
+        raise ConfigError(f"config file not found: {path}{hint}")
+    try:
+        with open(p, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p.name}: TOML syntax error: {exc}") from None
+
+
+def resolve_urdf(urdf: str, base: Path | None) -> str:
+    """A config's ``robot.urdf``: bundled names and ``example-robot-data:`` kept, paths resolved
+    relative to the config file's folder ``base``."""
+    from ..urdf_io import BUNDLED, ERD_PREFIX
+
+    if urdf in BUNDLED or urdf.startswith(ERD_PREFIX):
+        return urdf
+    p = Path(urdf).expanduser()
+    if not p.is_absolute() and base is not None:
+        p = base / p
+    if not p.is_file():
+        raise ConfigError(f"robot.urdf = {urdf!r}: file not found (looked for {p}); use a path relative to the "
+                          f"config file, a bundled name ({', '.join(BUNDLED)}) or {ERD_PREFIX}NAME")
+    return str(p.resolve())
+
+
+def resolve_path(value: str, base: Path | None, key: str, must_exist: bool = True) -> str:
+    """A file path inside a config, resolved relative to the config file's folder ``base``."""
+    p = Path(str(value)).expanduser()
+    if not p.is_absolute() and base is not None:
+        p = base / p
+    if must_exist and not p.is_file():
+        raise ConfigError(f"{key} = {value!r}: file not found (looked for {p})")
+    return str(p.resolve())

@@ -1,0 +1,119 @@
+"""One run pipeline: config -> prepare -> run_one(spec) per run -> finish -> results folder.
+
+:class:`RunSpec` is a run's complete, picklable description: the scenario kind, the resolved
+configuration (a TOML-ready dict, every default and seed written out), the run's own settings (which
+controller, which plant draw, overrides) and the modules that register the kind. :func:`run_one` is a
+pure function of it — it imports the plugins, builds its own models and returns a record — so an
+executor may run specs in this process, in a process pool or on a cluster, in any order.
+
+A run's key is a hash of its kind, resolved config, run settings and the package version.
+:func:`execute` runs a validated config with an executor (serial by default); ``run`` (the
+``p2us-pin run`` command) is :func:`p2us_pin.api.run`.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from . import registry
+from .results import Results, jsonable
+
+
+def package_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("p2us-pin")
+    except Exception:  # pragma: no cover - source checkout without metadata
+        return "0+unknown"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run (see the module docstring). ``config`` and ``run`` hold JSON-ready values only."""
+
+    kind: str
+    label: str
+    config: dict
+    run: dict = field(default_factory=dict)
+    plugins: tuple = ()
+    index: int = 0
+
+    @property
+    def key(self) -> str:
+        blob = json.dumps(jsonable({"kind": self.kind, "config": self.config, "run": self.run,
+                                    "version": package_version()}), sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def run_one(spec: RunSpec, progress: bool = False) -> dict:
+    """Run one spec: import its plugins (registering its kind), build everything from the spec, run.
+
+    Returns the kind's record: a dict with at least ``key``, ``label``, ``index``, ``metrics`` and
+    ``failure`` (None or the one-line message of a diverged run, whose partial log is kept).
+    """
+    registry.import_plugins(spec.plugins)
+    kind = registry.get_kind(spec.kind)
+    t0 = time.perf_counter()
+    rec = kind.run(spec, progress=progress)
+    rec.setdefault("key", spec.key)
+    rec.setdefault("label", spec.label)
+    rec.setdefault("index", spec.index)
+    rec.setdefault("failure", None)
+    rec.setdefault("wall_s", time.perf_counter() - t0)
+    return rec
+
+
+class SerialExecutor:
+    """Runs specs one after the other in this process (progress bars per run)."""
+
+    name = "serial"
+
+    def map(self, fn: Callable, specs: Iterable[RunSpec], progress: bool = False) -> list[dict]:
+        return [fn(s, progress) for s in specs]
+
+
+def default_out(name: str, parent: str | os.PathLike = "results") -> Path:
+    """``<parent>/<name>-<YYYYmmdd-HHMMSS>`` (relative to the working directory), made unique."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    parent = Path(parent)
+    if not parent.is_absolute():
+        parent = Path.cwd() / parent
+    out = parent / f"{name}-{stamp}"
+    k = 1
+    while out.exists():
+        out = parent / f"{name}-{stamp}-{k}"
+        k += 1
+    return out
+
+
+def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = True, progress: bool = False,
+            executor=None) -> Results:
+    """Run a validated scenario config: its kind's prepare, every spec through ``run_one``, finish,
+    and (with ``write``) the results folder ``out`` (default ``<outputs.dir>/<name>-<timestamp>``).
+
+    Diverged runs are kept (partial logs) and recorded as failures in the results; the caller decides
+    whether they are an error (:func:`p2us_pin.api.run` raises after writing everything).
+    """
+    t0 = time.perf_counter()
+    kind = registry.get_kind(cfg.scenario.kind)
+    prepared = kind.prepare(cfg, progress=progress)
+    executor = executor or SerialExecutor()
+    records = executor.map(run_one, prepared.specs, progress=progress)
+    records = sorted(records, key=lambda r: r["index"])
+    results = kind.finish(cfg, prepared, records)
+    results.metrics["wall_s"] = time.perf_counter() - t0
+    if write:
+        parent = getattr(getattr(cfg, "outputs", None), "dir", "results")
+        out = Path(out) if out is not None else default_out(cfg.scenario.name, parent)
+        kind.write(results, cfg, out, progress=progress)
+        results.out = out
+        results.files = sorted(p.name for p in out.iterdir() if p.is_file())
+    return results

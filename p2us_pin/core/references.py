@@ -1,0 +1,204 @@
+"""Task-space references of tracking scenarios: ``[reference]`` kinds and the path check.
+
+A reference kind is a table model (discriminated by its ``kind`` key) and a planner
+``plan(robot, ref, seed, progress) -> PlanResult`` (registered in
+:data:`p2us_pin.core.registry.REFERENCE_KINDS`). The core brings ``spline`` (explicit accuracy points,
+also what ``kind = "file"`` CSV references become); families add planners (e.g. Harmony Search).
+
+Every planned path is checked the same way (:func:`check_trajectory`) on ``n_check`` samples:
+clearance from the obstacles (circles in the plane z = start[2] for ``dims = 2``, spheres for
+``dims = 3``, each grown by ``margin``) and the workspace (reachable, inside the actuator limits,
+condition number of dIK/dx below ``cond_max``). Its cost terms are the ones planners minimise:
+``alpha C + beta L``, with L the polyline length [m] and C = sum_k mean_j max(1 - d_jk/(R_k + margin), 0).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from . import registry
+from .config.base import Strict
+from .errors import ConfigError, UnreachableError
+from .trajectory import TaskTrajectory
+from .workspace import workspace_check
+
+Vec3 = list[float]
+
+
+class Obstacle(Strict):
+    """A circular (2-D planning) or spherical (3-D) obstacle."""
+
+    center: Vec3 = Field(min_length=3, max_length=3)
+    radius: float = Field(gt=0.0)
+
+
+class ReferenceBase(Strict):
+    """Keys every reference kind has: duration, the obstacle set and the path check settings."""
+
+    duration: float = Field(default=10.0, gt=0.0)
+    dims: Literal[2, 3] = 2
+    margin: float = Field(default=0.01, ge=0.0)
+    alpha: float = Field(default=1.0, ge=0.0)
+    beta: float = Field(default=1.0, ge=0.0)
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    n_check: int = Field(default=2001, ge=10, description="samples of the final feasibility check")
+    cond_max: float = Field(default=50.0, gt=1.0, description="max condition number of dIK/dx on the path")
+    start: Vec3 | None = Field(default=None, min_length=3, max_length=3)
+    goal: Vec3 | None = Field(default=None, min_length=3, max_length=3)
+
+
+class SplineReference(ReferenceBase):
+    """``kind = "spline"``: a clamped cubic spline through explicit points at given times."""
+
+    kind: Literal["spline"] = "spline"
+    points: list[Vec3]
+    times: list[float] | None = None
+    file: str | None = Field(default=None, description="CSV the spline points came from (kind = \"file\")")
+
+    @model_validator(mode="after")
+    def _complete(self) -> "SplineReference":
+        if len(self.points) < 2:
+            raise ValueError("kind = \"spline\" needs 'points' (at least 2 of [x, y, z], start .. goal)")
+        for i, p in enumerate(self.points):
+            if len(p) != 3:
+                raise ValueError(f"points[{i}] must have 3 coordinates, got {len(p)}")
+        if self.times is None:
+            n = len(self.points)
+            self.times = [self.duration * i / (n - 1) for i in range(n)]
+        if len(self.times) != len(self.points):
+            raise ValueError(f"'times' has {len(self.times)} entries but 'points' has {len(self.points)}")
+        if self.times[0] != 0.0 or any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ValueError(f"'times' must start at 0 and increase strictly, got {self.times}")
+        if abs(self.times[-1] - self.duration) > 1e-12:
+            raise ValueError(f"times[-1] = {self.times[-1]} must equal duration = {self.duration}")
+        self.start, self.goal = list(self.points[0]), list(self.points[-1])
+        return self
+
+
+@dataclass
+class PlanResult:
+    trajectory: TaskTrajectory
+    cost: float  # alpha C + beta L of the result (no penalty when feasible)
+    length: float  # m, polyline length on n_check samples
+    collision: float  # C on n_check samples (0 = margin kept everywhere)
+    wall_s: float
+    obstacles: list
+    history: np.ndarray  # best penalised objective per planner iteration
+    feasible: bool = True
+    clearance: float = float("inf")  # min over samples and obstacles of d - (R + margin) [m]
+    seed: int | None = None
+    evaluations: int = 0
+    info: dict = field(default_factory=dict)
+
+    def summary(self, kind: str) -> dict:
+        """JSON-ready record of the plan (the points and times reproduce the trajectory exactly)."""
+        return {
+            "kind": kind, "cost": float(self.cost), "length": float(self.length), "collision": float(self.collision),
+            "wall_s": float(self.wall_s), "seed": self.seed, "feasible": bool(self.feasible),
+            "clearance": float(self.clearance), "evaluations": int(self.evaluations),
+            "points": np.asarray(self.trajectory.points, float).tolist(),
+            "times": np.asarray(self.trajectory.times, float).tolist(),
+        }
+
+
+def obstacles_of(ref) -> list[tuple[np.ndarray, float]]:
+    """[(centre, radius)] of a reference table (model or dict)."""
+    obs = ref.obstacles if hasattr(ref, "obstacles") else ref.get("obstacles", [])
+    out = []
+    for i, o in enumerate(obs):
+        c = np.asarray(o.center if hasattr(o, "center") else o["center"], float)
+        r = float(o.radius if hasattr(o, "radius") else o["radius"])
+        if c.shape != (3,) or not r > 0:
+            raise ConfigError(f"reference.obstacles[{i}]: need center = [x, y, z] (m) and radius > 0")
+        out.append((c, r))
+    return out
+
+
+def obstacle_terms(X: np.ndarray, obstacles, margin: float, dims: int):
+    """(C, clearance): the collision measure and min_k,j d_jk - (R_k + margin) for samples X (n, 3)."""
+    if not obstacles:
+        return 0.0, float("inf")
+    C = np.array([o[0] for o in obstacles])
+    R = np.array([o[1] for o in obstacles]) + margin
+    D = X[:, None, :dims] - C[None, :, :dims]
+    d = np.linalg.norm(D, axis=2)  # (n, K)
+    delta = np.maximum(1.0 - d / R, 0.0)
+    return float(delta.mean(axis=0).sum()), float((d - R).min())
+
+
+def path_length(X: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(X, axis=0), axis=1).sum())
+
+
+def check_ends(robot, start, goal, cond_max: float) -> None:
+    """Start and goal reachable and well-conditioned; :class:`UnreachableError` naming which otherwise."""
+    ends = workspace_check(robot, np.vstack([start, goal]), cond_max=cond_max)
+    if not ends.ok.all():
+        i = int(np.argmin(ends.ok))
+        raise UnreachableError(f"reference {'start' if i == 0 else 'goal'} {np.vstack([start, goal])[i].tolist()} m: {ends.reason[i]}")
+
+
+def check_trajectory(robot, traj, obstacles, margin, dims, alpha, beta, n_check, cond_max, history, wall, seed,
+                     evals) -> PlanResult:
+    """The path check of the module docstring on ``n_check`` samples; returns the PlanResult."""
+    X = traj.sample(n_check)[1]
+    Cc, clear = obstacle_terms(X, obstacles, margin, dims)
+    L = path_length(X)
+    ws = workspace_check(robot, np.vstack([traj.points, X]), cond_max=cond_max)
+    feasible = bool(clear >= 0 and ws.ok.all())
+    info = {"max_cond": float(np.max(ws.cond)), "workspace_ok": bool(ws.ok.all())}
+    if not ws.ok.all():
+        i = int(np.argmin(ws.ok))
+        info["workspace_failure"] = f"{np.vstack([traj.points, X])[i].round(5).tolist()}: {ws.reason[i]}"
+    obs = [{"center": c.tolist(), "radius": r} for c, r in obstacles]
+    return PlanResult(traj, alpha * Cc + beta * L, L, Cc, wall, obs, np.asarray(history), feasible, clear, seed,
+                      evals, info)
+
+
+def common(ref) -> dict:
+    """The shared keys of a reference (model or dict) as plain values, with their defaults."""
+    get = (lambda k, d: getattr(ref, k, d)) if not isinstance(ref, dict) else (lambda k, d: ref.get(k, d))
+    start, goal = np.asarray(get("start", None), float), np.asarray(get("goal", None), float)
+    dims = int(get("dims", 2))
+    if dims not in (2, 3):
+        raise ConfigError(f"reference.dims = {dims}: use 2 (horizontal plane) or 3")
+    if dims == 2 and abs(start[2] - goal[2]) > 1e-12:
+        raise ConfigError("reference.dims = 2 needs start and goal at the same height (the plane z = start[2])")
+    return {"start": start, "goal": goal, "T": float(get("duration", 10.0)), "dims": dims,
+            "margin": float(get("margin", 0.0)), "alpha": float(get("alpha", 1.0)), "beta": float(get("beta", 1.0)),
+            "n_check": int(get("n_check", 2001)), "cond_max": float(get("cond_max", 50.0)),
+            "obstacles": obstacles_of(ref)}
+
+
+def plan_spline(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
+    """``kind = "spline"``: the explicit spline, checked (no search)."""
+    t0 = time.perf_counter()
+    c = common(ref)
+    points = ref.points if hasattr(ref, "points") else ref["points"]
+    times = getattr(ref, "times", None) if not isinstance(ref, dict) else ref.get("times")
+    check_ends(robot, c["start"], c["goal"], c["cond_max"])
+    P = np.asarray(points, float)
+    times = np.asarray(times if times is not None else np.linspace(0, c["T"], len(P)), float)
+    traj = TaskTrajectory(P, times)
+    return check_trajectory(robot, traj, c["obstacles"], c["margin"], c["dims"], c["alpha"], c["beta"], c["n_check"],
+                            c["cond_max"], np.zeros(1), time.perf_counter() - t0, None, 0)
+
+
+def plan(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
+    """Plan the reference of a ``[reference]`` table (a model or a dict) with its registered kind."""
+    kind = ref.kind if hasattr(ref, "kind") else str(ref.get("kind", "spline"))
+    rk = registry.REFERENCE_KINDS.get(kind)
+    if rk is None:
+        raise ConfigError(f"reference.kind = '{kind}': unknown reference kind (registered: "
+                          f"{', '.join(sorted(registry.REFERENCE_KINDS))})")
+    if isinstance(ref, dict):
+        ref = rk.model.model_validate({k: v for k, v in ref.items() if not (k == "file" and v is None)})
+    return rk.plan(robot, ref, seed, progress)
+
+
+registry.register_reference("spline", SplineReference, plan_spline, "explicit clamped cubic spline")

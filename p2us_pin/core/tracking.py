@@ -1,0 +1,422 @@
+"""The ``tracking`` scenario kind: controllers compared on one plant, reference and disturbance.
+
+File tables: ``[scenario]``, ``[robot]``, ``[[controllers]]``, ``[reference]`` (a registered reference
+kind: ``spline``, ``file`` or a family's planner), ``[disturbance]``, ``[simulation]``, optional
+``[study]`` (uncertainty levels x plant seeds), ``[comparison]`` (published figures of a registered
+source) and ``[outputs]``.
+
+Pipeline:
+
+1. nominal model = the URDF (the controllers' model); plant = nominal x ``robot.plant_scale``
+   factors (or a registered parameter set), then x U[1-X, 1+X] per body with X = ``robot.uncertainty``
+   (seed ``robot.uncertainty_seed``);
+2. ``prepare``: the reference is planned once on the nominal model; its points and times go into
+   every run spec, so workers never re-plan;
+3. one run spec per controller (and per uncertainty level and seed of a ``[study]``): the plant starts
+   at rest on the reference, the controller sees the nominal model's reduced terms;
+4. ``finish``: tracking metrics per controller, the study's aggregates, the comparison rows.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Union
+
+import numpy as np
+from pydantic import Field, create_model, model_validator
+
+from . import registry
+from .config.base import did_you_mean, resolve_urdf, short
+from .config.sections import (ComparisonSection, ControllerSection, DisturbanceSection, OutputsSection,
+                              RobotSection, ScenarioFile, SimulationSection, StudySection)
+from .errors import ConfigError, P2usError, SimulationDiverged
+from .kinds import Prepared, ScenarioKind
+from .pipeline import RunSpec
+from .results import Results, safe_label
+
+SIM_DEFAULTS = {"duration": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"}
+
+
+class TrackingFileBase(ScenarioFile):
+    robot: RobotSection = Field(default_factory=RobotSection)
+    controllers: list[ControllerSection] = Field(min_length=1)
+    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
+    simulation: SimulationSection = Field(default_factory=SimulationSection)
+    study: StudySection | None = None
+    comparison: ComparisonSection | None = None
+    outputs: OutputsSection = Field(default_factory=OutputsSection)
+
+    @model_validator(mode="after")
+    def _labels(self):
+        seen: dict[str, int] = {}
+        for i, c in enumerate(self.controllers):
+            if c.display in seen:
+                raise ValueError(f"controllers[{i}]: label '{c.display}' already used by controllers[{seen[c.display]}];"
+                                 " give one of them a distinct 'label'")
+            seen[c.display] = i
+        return self
+
+
+_MODEL: dict = {}
+
+
+def tracking_model():
+    """The file model with ``reference`` the union of the registered reference kinds (rebuilt when
+    a reference kind is registered)."""
+    ver = registry.VERSION[0]
+    if _MODEL.get("version") != ver:
+        models = tuple(rk.model for _, rk in sorted(registry.REFERENCE_KINDS.items()))
+        ref_t = models[0] if len(models) == 1 else Annotated[Union[models], Field(discriminator="kind")]
+        _MODEL.update(version=ver, model=create_model("TrackingFile", __base__=TrackingFileBase, reference=(ref_t, ...)))
+    return _MODEL["model"]
+
+
+# ---------------------------------------------------------------------------------------------
+# building blocks (pure functions of the config)
+# ---------------------------------------------------------------------------------------------
+def build_nominal(cfg):
+    from .loading import load_robot
+
+    return load_robot(cfg.robot.urdf)
+
+
+def scale_factors(nominal, plant_scale: dict[str, float]) -> np.ndarray:
+    """Per-body factors (njoints - 1,) of ``robot.plant_scale`` ({link or joint name: factor})."""
+    factors = np.ones(nominal.model.njoints - 1)
+    names = set(nominal.body_names())
+    for k, v in plant_scale.items():
+        try:
+            idx = nominal.body_index(k)
+        except KeyError:
+            raise ConfigError(f"robot.plant_scale.{k}: no link or joint of that name in {nominal.name}"
+                              f"{did_you_mean(k, names)}") from None
+        factors[idx - 1] *= float(v)
+    return factors
+
+
+def build_plant(nominal, robot_cfg: RobotSection, uncertainty: float | None = None, seed: int | None = None):
+    """(plant, factors): the simulated plant and its per-body inertia factors relative to the nominal.
+
+    The plant is the nominal model scaled by ``plant_scale``, then by factors drawn from
+    U[1 - X, 1 + X] per body (X = ``uncertainty``, default ``robot.uncertainty``; seed default
+    ``robot.uncertainty_seed``); the nominal model itself when neither applies.
+    """
+    from .uncertainty import random_factors
+
+    level = float(robot_cfg.uncertainty if uncertainty is None else uncertainty)
+    useed = int(robot_cfg.uncertainty_seed if seed is None else seed)
+    plant, factors = nominal, np.ones(nominal.model.njoints - 1)
+    if robot_cfg.plant_scale:
+        fs = scale_factors(nominal, robot_cfg.plant_scale)
+        plant, factors = nominal.scaled(fs), fs
+    if level > 0:
+        f = random_factors(len(factors), level, useed)
+        plant, factors = plant.scaled(f), factors * f
+    return plant, factors
+
+
+def build_controller(entry: ControllerSection, na: int, index: int = 0, gains: dict | None = None):
+    """A controller instance; a bad gain value becomes a ConfigError naming its key path."""
+    from ..controllers.registry import make_controller
+
+    try:
+        return make_controller(entry.name, dict(gains if gains is not None else entry.gains), na)
+    except (ValueError, TypeError, KeyError) as exc:
+        msg = str(exc).strip("'\"")
+        raise ConfigError(f"controllers[{index}].gains: {msg}") from None
+
+
+def build_disturbance(dist_cfg: DisturbanceSection, na: int):
+    if dist_cfg.kind == "none":
+        return None
+    for key in ("amplitude", "omega", "phase"):
+        if len(getattr(dist_cfg, key)) != na:
+            raise ConfigError(f"disturbance.{key} = {getattr(dist_cfg, key)}: need {na} values (one per actuator)")
+    from .disturbances import make_disturbance
+
+    try:
+        return make_disturbance(dist_cfg.model_dump(mode="python"), na)
+    except ValueError as exc:
+        raise ConfigError(f"disturbance: {exc}") from None
+
+
+def check_controllers(cfg) -> None:
+    """Controller names against the registry, gain names against each class's ``GAINS``."""
+    from ..controllers.registry import CONTROLLERS, lookup
+
+    for i, c in enumerate(cfg.controllers):
+        cls = lookup(c.name)
+        if cls is None:
+            raise ConfigError(f"controllers[{i}].name = {c.name!r}: unknown controller{did_you_mean(c.name, CONTROLLERS)} "
+                              f"(allowed: {', '.join(CONTROLLERS)})")
+        allowed = getattr(cls, "GAINS", None)
+        if not allowed:
+            continue
+        for g, val in c.gains.items():
+            if g not in allowed:
+                raise ConfigError(f"controllers[{i}].gains.{g} = {short(val)}: unknown gain for {cls.name}"
+                                  f"{did_you_mean(g, allowed)} (allowed: {', '.join(allowed) or 'none'})")
+
+
+def check_reference(cfg, nominal) -> None:
+    if nominal.nx != 3:
+        raise ConfigError(f"reference: task-space references are 3-D positions; robot '{nominal.name}' has a "
+                          f"{nominal.nx}-D task space")
+    start = np.asarray(cfg.reference.start, float)
+    try:
+        nominal.inverse_kinematics(start)
+    except P2usError as exc:
+        raise ConfigError(f"reference.start = {cfg.reference.start}: {exc}") from None
+
+
+def plan(cfg, nominal, progress: bool = False):
+    """(PlanResult, summary dict) of the config's reference on the nominal model."""
+    from .progress import busy
+    from .references import plan as plan_ref
+
+    ref = cfg.reference
+    seed = getattr(getattr(ref, "hsa", None), "seed", None)
+    seed = int(cfg.scenario.seed if seed is None else seed)
+    label = f"planning ({ref.kind})"
+    with busy(label, progress):
+        res = plan_ref(nominal, ref, seed, progress)
+    return res, res.summary(ref.kind)
+
+
+def sim_settings(cfg) -> dict:
+    s = cfg.simulation
+    return {"duration": s.duration, "dt": s.dt, "control_dt": s.control_dt, "integrator": s.integrator}
+
+
+def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: str, progress: bool = False):
+    """(log, metrics) of one controller from the reference's initial state (at rest on it)."""
+    from .metrics import tracking_metrics
+    from .simulate import simulate
+
+    s = {**SIM_DEFAULTS, **(sim or {})}
+    r0 = ref_fn(0.0)
+    q0 = plant.assemble(np.asarray(r0.qa, float))
+    v0 = plant.velocity_from_actuated(q0, np.asarray(r0.va, float))
+    if hasattr(ctrl, "reset"):
+        ctrl.reset()
+    kw = {"residual_tol": s["residual_tol"]} if "residual_tol" in s else {}
+    try:
+        log = simulate(plant, ctrl, float(s["duration"]), float(s["dt"]), q0, v0,
+                       control_dt=float(s["control_dt"]), nominal=nominal, reference=ref_fn,
+                       disturbance=dist, integrator=s["integrator"], progress=progress, label=str(label), **kw)
+        failure = None
+    except SimulationDiverged as exc:
+        log, failure = exc.log, str(exc)
+    m = tracking_metrics(log)
+    if failure is not None:
+        m["failure"] = f"{label}: {failure}"
+    if hasattr(ctrl, "params"):
+        log.meta["controller"] = {"name": getattr(ctrl, "name", str(label)), "gains": ctrl.params()}
+    return log, m
+
+
+def run_comparison(plant, nominal, controllers: dict, reference_fn, disturbance, sim: dict,
+                   progress: bool = False) -> dict:
+    """{label: (SimulationLog, metrics)} of controllers on one plant, reference and disturbance,
+    in this process (the same :func:`simulate_controller` every run spec goes through)."""
+    s = {**SIM_DEFAULTS, **(sim or {})}
+    unknown = set(s) - set(SIM_DEFAULTS) - {"residual_tol"}
+    if unknown:
+        raise ValueError(f"unknown simulation settings {sorted(unknown)}; allowed: {sorted(SIM_DEFAULTS)}")
+    return {lab: simulate_controller(plant, nominal, c, reference_fn, disturbance, s, lab, progress)
+            for lab, c in controllers.items()}
+
+
+class Scenario:
+    """The pieces of a tracking scenario built in this process (for interactive work and tests):
+    ``nominal``, ``plant``, ``factors``, ``plan`` (PlanResult), ``reference`` (t -> Reference),
+    ``disturbance``, ``controllers`` ({label: Controller}), ``sim`` and the validated ``cfg``."""
+
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def build_scenario(config, uncertainty: float | None = None, uncertainty_seed: int | None = None,
+                   duration: float | None = None, plan_result=None) -> Scenario:
+    """Build a :class:`Scenario` from a config (path, name, dict or validated config), with overrides."""
+    from .config.loader import coerce_config
+    from .trajectory import actuated_reference
+
+    cfg = coerce_config(config)
+    nominal = build_nominal(cfg)
+    plant, factors = build_plant(nominal, cfg.robot, uncertainty, uncertainty_seed)
+    if plan_result is None:
+        plan_result, _ = plan(cfg, nominal)
+    sim = sim_settings(cfg)
+    if duration is not None:
+        sim["duration"] = float(duration)
+    ref = actuated_reference(nominal, plan_result.trajectory, dt=sim["dt"], duration=sim["duration"])
+    ctrls = {c.display: build_controller(c, nominal.na, i) for i, c in enumerate(cfg.controllers)}
+    return Scenario(name=cfg.scenario.name, nominal=nominal, plant=plant, factors=factors, plan=plan_result,
+                    reference=ref, disturbance=build_disturbance(cfg.disturbance, nominal.na), controllers=ctrls,
+                    sim=sim, cfg=cfg)
+
+
+# ---------------------------------------------------------------------------------------------
+class TrackingKind(ScenarioKind):
+    name = "tracking"
+    family = "core"
+    description = "controllers compared on one plant, task-space reference and disturbance"
+
+    @property
+    def config_model(self):  # type: ignore[override]
+        return tracking_model()
+
+    def resolve(self, cfg, base):
+        cfg.robot.urdf = resolve_urdf(cfg.robot.urdf, base)
+        hsa = getattr(cfg.reference, "hsa", None)
+        if hsa is not None and getattr(hsa, "seed", 0) is None:  # record the seed actually used
+            hsa.seed = cfg.scenario.seed
+        return cfg
+
+    def check(self, cfg) -> None:
+        check_controllers(cfg)
+        if cfg.comparison is not None:
+            src = registry.get_comparison(cfg.comparison.source)
+            cases = tuple(getattr(src, "cases", ()))
+            if cases and cfg.comparison.case not in cases:
+                raise ConfigError(f"comparison.case = {cfg.comparison.case!r}: not a case of '{cfg.comparison.source}'"
+                                  f"{did_you_mean(cfg.comparison.case, cases)} (cases: {', '.join(cases)})")
+
+    # -- prepare: plan once, one spec per controller (x level x seed of a study)
+    def prepare(self, cfg, progress: bool = False) -> Prepared:
+        nominal = build_nominal(cfg)
+        check_reference(cfg, nominal)
+        for i, c in enumerate(cfg.controllers):  # bad gains are reported before anything runs
+            build_controller(c, nominal.na, i)
+        build_disturbance(cfg.disturbance, nominal.na)
+        plan_res, summary = plan(cfg, nominal, progress)
+        traj = {"points": summary["points"], "times": summary["times"]}
+        conf = cfg.to_dict()
+        plugins = self.plugins(cfg)
+        specs = []
+        for i, c in enumerate(cfg.controllers):
+            specs.append(RunSpec(self.name, c.display, conf, {"controller": i, "trajectory": traj}, plugins, len(specs)))
+        if cfg.study is not None:
+            for lv in cfg.study.levels:
+                for sd in cfg.study.seeds:
+                    for i, c in enumerate(cfg.controllers):
+                        specs.append(RunSpec(self.name, c.display, conf,
+                                             {"controller": i, "trajectory": traj, "study": True,
+                                              "plant": {"uncertainty": float(lv), "uncertainty_seed": int(sd)}},
+                                             plugins, len(specs)))
+        _, factors = build_plant(nominal, cfg.robot)
+        return Prepared(specs, {"nominal": nominal, "plan": summary, "plan_result": plan_res, "factors": factors})
+
+    # -- one run
+    def run(self, spec: RunSpec, progress: bool = False) -> dict:
+        from .trajectory import TaskTrajectory, actuated_reference
+
+        cfg = self.config_model.model_validate(spec.config)
+        r = spec.run
+        nominal = build_nominal(cfg)
+        draw = r.get("plant") or {}  # a study draw replaces the config's level and seed
+        plant, factors = build_plant(nominal, cfg.robot, draw.get("uncertainty"), draw.get("uncertainty_seed"))
+        sim = sim_settings(cfg)
+        if "duration" in r:  # a shorter horizon (tuning)
+            sim["duration"] = float(r["duration"])
+        traj = TaskTrajectory(r["trajectory"]["points"], r["trajectory"]["times"])
+        ref_fn = actuated_reference(nominal, traj, dt=cfg.simulation.dt, duration=sim["duration"])
+        i = int(r["controller"])
+        entry = cfg.controllers[i]
+        ctrl = build_controller(entry, nominal.na, i, r.get("gains"))
+        dist = build_disturbance(cfg.disturbance, nominal.na)
+        log, m = simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim, spec.label,
+                                     progress and not r.get("study"))
+        return {"label": spec.label, "metrics": {k: v for k, v in m.items() if k != "failure"},
+                "failure": m.get("failure") or log.meta.get("failure"), "log": None if r.get("study") else log,
+                "wall_s": float(log.wall_s), "meta": dict(log.meta),
+                "plant": {"inertia_factors": np.asarray(factors, float).tolist()}, "study": r.get("plant")}
+
+    # -- aggregate
+    def finish(self, cfg, prepared: Prepared, records: list[dict]) -> Results:
+        main = [rec for rec in records if not rec.get("study")]
+        logs = {rec["label"]: rec["log"] for rec in main}
+        metrics_by = {rec["label"]: rec["metrics"] for rec in main}
+        runs = {}
+        for rec in main:
+            runs[rec["label"]] = {"file": f"timeseries_{safe_label(rec['label'])}.{cfg.outputs.timeseries}",
+                                  "wall_s": float(rec["wall_s"]), "meta": dict(rec["meta"]), "failure": rec["failure"],
+                                  "key": rec["key"]}
+        sweep = study_aggregate(cfg, [rec for rec in records if rec.get("study")]) if cfg.study is not None else None
+        rows, table = [], None
+        if cfg.comparison is not None:
+            src = registry.get_comparison(cfg.comparison.source)
+            rows = src.rows(cfg.comparison.case, metrics_by, sweep)
+            table = src.format(rows) if rows else None
+        metrics = {"scenario": cfg.scenario.name, "seed": cfg.scenario.seed, "controllers": metrics_by,
+                   "paper_comparison": rows, "runs": runs,
+                   "plant": {"uncertainty": cfg.robot.uncertainty, "uncertainty_seed": cfg.robot.uncertainty_seed,
+                             "inertia_factors": np.asarray(prepared.context["factors"], float).tolist()},
+                   "plan": prepared.context["plan"], "wall_s": None}
+        if cfg.comparison is not None:
+            metrics["comparison"] = {"source": cfg.comparison.source, "case": cfg.comparison.case}
+        if sweep is not None:
+            metrics["sweep"] = sweep
+        return Results(config=cfg.to_dict(), metrics=metrics, logs=logs, out=None,
+                       table=table or format_metrics(metrics_by), robot=prepared.context["nominal"],
+                       extras=scene_extras(cfg, prepared.context["plan_result"].trajectory, prepared.context["plan"]))
+
+    def write(self, results: Results, cfg, out: Path, progress: bool = False) -> Path:
+        from .outputs import write_tracking_results
+
+        return write_tracking_results(results, cfg, out, results.robot, progress=progress)
+
+
+def study_aggregate(cfg, records: list[dict]) -> dict:
+    """``{"kind", "levels", "seeds", "controllers": {label: {"std": [mean over seeds per level],
+    "std_all": [[per seed] per level], "rms": [...], "rms_all": [...], "failures": [...]}}}``."""
+    st = cfg.study
+    out = {"kind": st.kind, "levels": [float(x) for x in st.levels], "seeds": [int(s) for s in st.seeds],
+           "controllers": {}}
+    for lv in st.levels:
+        per: dict[str, dict] = {}
+        for sd in st.seeds:
+            for rec in records:
+                p = rec["study"]
+                if p["uncertainty"] != float(lv) or p["uncertainty_seed"] != int(sd):
+                    continue
+                d = per.setdefault(rec["label"], {"std": [], "rms": [], "fail": []})
+                d["std"].append(float(rec["metrics"]["std"]))
+                d["rms"].append(float(rec["metrics"]["rms"]))
+                if rec["failure"]:
+                    d["fail"].append(f"level {lv}, seed {sd}: {rec['failure']}")
+        for lab, d in per.items():
+            c = out["controllers"].setdefault(lab, {"std": [], "std_all": [], "rms": [], "rms_all": [],
+                                                    "failures": []})
+            c["std"].append(float(np.mean(d["std"])))
+            c["std_all"].append(d["std"])
+            c["rms"].append(float(np.mean(d["rms"])))
+            c["rms_all"].append(d["rms"])
+            c["failures"] += d["fail"]
+    return out
+
+
+def scene_extras(cfg, traj, plan) -> dict:
+    """Reference path samples and obstacles, for plots and the 3-D scene."""
+    n = max(50, int(cfg.reference.duration * 50))
+    ts = np.linspace(0.0, cfg.reference.duration, n)
+    path = np.array([np.asarray(traj.x(t), float).reshape(-1) for t in ts])
+    return {"reference": path, "reference_t": ts,
+            "obstacles": [o.model_dump() for o in cfg.reference.obstacles],
+            "dims": cfg.reference.dims, "title": cfg.scenario.description or cfg.scenario.name,
+            "points": None if plan is None else np.asarray(plan["points"], float)}
+
+
+def format_metrics(metrics_by: dict[str, dict]) -> str:
+    """A plain table of the main metrics per controller (used when there is no comparison source)."""
+    keys = ["rms", "itae", "iase", "itase", "std", "max", "rms_force", "peak_force"]
+    keys = [k for k in keys if any(k in m for m in metrics_by.values())]
+    head = f"{'controller':<12}" + "".join(f"{k:>13}" for k in keys)
+    lines = [head, "-" * len(head)]
+    for lab, m in metrics_by.items():
+        lines.append(f"{lab:<12}" + "".join(f"{float(m.get(k, np.nan)):>13.5g}" for k in keys))
+    return "\n".join(lines)
+
+
+registry.register_kind(TrackingKind())

@@ -1,0 +1,60 @@
+"""Workspace check of task poses: reachability, actuator limits and distance to singularities."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import P2usError
+from .robot import Robot
+
+
+@dataclass
+class WorkspaceCheck:
+    """Result of :meth:`Robot.workspace_check` for N task poses."""
+
+    ok: np.ndarray  # (N,) bool
+    qa: np.ndarray  # (N, na) actuated coordinates (NaN where unreachable)
+    cond: np.ndarray  # (N,) condition number of dqa/dx (inf where unreachable)
+    reason: list[str]  # "" where ok
+
+
+def workspace_check(robot: Robot, X: np.ndarray, cond_max: float = 50.0, h: float = 1e-6) -> WorkspaceCheck:
+    """Check task poses X (N, nx): reachable by every limb, actuated joints inside their limits,
+    and away from singularities (condition number of the inverse Jacobian dqa/dx below cond_max).
+
+    Uses the closed-form limb IK (vectorised; the inverse Jacobian by central differences).
+    """
+    lim = robot.limbs()
+    if lim is None:
+        raise P2usError(
+            f"workspace_check needs a closed-form limb IK and robot '{robot.name}' has none "
+            "(recognised limbs: slider + rod, extensible leg); check poses one by one with full_inverse_kinematics"
+        )
+    X = np.atleast_2d(np.asarray(X, float))
+    N = len(X)
+    qa = lim.inverse_kinematics_batch(X)
+    Ji = np.empty((N, robot.na, robot.nx))
+    for k in range(robot.nx):
+        dX = np.zeros(robot.nx)
+        dX[k] = h
+        Ji[:, :, k] = (lim.inverse_kinematics_batch(X + dX) - lim.inverse_kinematics_batch(X - dX)) / (2 * h)
+    finite = np.all(np.isfinite(Ji), axis=(1, 2)) & np.all(np.isfinite(qa), axis=1)
+    cond = np.full(N, np.inf)
+    if finite.any():
+        sv = np.linalg.svd(Ji[finite], compute_uv=False)
+        cond[finite] = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    inside = np.all((qa >= robot.qa_lower) & (qa <= robot.qa_upper), axis=1)
+    ok = finite & inside & (cond < cond_max)
+    reason = []
+    for n in range(N):
+        if ok[n]:
+            reason.append("")
+        elif not finite[n]:
+            reason.append("unreachable")
+        elif not inside[n]:
+            reason.append("actuator limit")
+        else:
+            reason.append(f"near-singular (cond {cond[n]:.3g})")
+    return WorkspaceCheck(ok, qa, cond, reason)

@@ -1,0 +1,136 @@
+"""Obstacle-avoiding reference planning: cubic spline through Harmony-Search accuracy points (eq. 46-51).
+
+Decision variables: ``n_points`` accuracy points P_1..P_n (x, y for ``dims = 2`` in the plane
+z = start[2]; x, y, z for ``dims = 3``) at equal times between the fixed start P_0 (t = 0) and goal
+P_f (t = duration); the path is :class:`~p2us_pin.core.trajectory.TaskTrajectory` (clamped cubic spline).
+
+Objective (paper): alpha C + beta L, L the polyline length of ``n_samples`` spline samples [m],
+C = sum_k mean_j max(1 - d_jk / (R_k + margin), 0) with d_jk the distance of sample j to
+obstacle k (circle centre in the plane for dims 2, sphere centre for dims 3).
+Feasibility (our addition, so the result is usable): a harmony whose samples come within
+R_k + margin of an obstacle, or whose accuracy points or samples fail
+:func:`p2us_pin.core.workspace.workspace_check` (reachable, inside the actuator limits, condition
+number of dIK/dx below ``cond_max``), gets a penalty of ``PENALTY`` (+ its objective). The final
+trajectory is re-checked on ``n_check`` samples (:func:`p2us_pin.core.references.check_trajectory`).
+
+Registered as the ``[reference] kind = "hsa"`` of tracking scenarios.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ...core import registry
+from ...core.config.base import Strict
+from ...core.harmony import harmony_search
+from ...core.references import (PlanResult, ReferenceBase, check_ends, check_trajectory, common,
+                                obstacle_terms, path_length)
+from ...core.references import plan as _plan_any
+from ...core.trajectory import TaskTrajectory
+from ...core.workspace import workspace_check
+
+PENALTY = 100.0
+HSA_DEFAULTS = {"hms": 30, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.01, "bandwidth_min": None,
+                "iterations": 3000, "seed": None}
+
+
+class HSASection(Strict):
+    """``[reference.hsa]``: Harmony Search parameters."""
+
+    hms: int = Field(default=30, ge=2, description="harmony memory size")
+    hmcr: float = Field(default=0.9, ge=0.0, le=1.0, description="harmony memory considering rate")
+    par: float = Field(default=0.3, ge=0.0, le=1.0, description="pitch adjusting rate")
+    bandwidth: float = Field(default=0.01, gt=0.0, description="pitch adjustment bandwidth [m]")
+    bandwidth_min: float | None = Field(default=None, gt=0.0,
+                                        description="final bandwidth of a geometric decay [m] (None: constant)")
+    iterations: int = Field(default=3000, ge=1)
+    seed: int | None = Field(default=None, ge=0, description="HSA seed (None: the scenario's master seed)")
+
+    @model_validator(mode="after")
+    def _bw(self) -> "HSASection":
+        if self.bandwidth_min is not None and self.bandwidth_min > self.bandwidth:
+            raise ValueError(f"bandwidth_min = {self.bandwidth_min} must not exceed bandwidth = {self.bandwidth}")
+        return self
+
+
+class HSAReference(ReferenceBase):
+    """``kind = "hsa"``: a Harmony-Search planned clamped cubic spline from start to goal among obstacles."""
+
+    kind: Literal["hsa"] = "hsa"
+    n_points: int = Field(default=3, ge=1, le=20)
+    n_samples: int = Field(default=200, ge=10, description="spline samples of the length/collision terms")
+    box_pad: float = Field(default=0.03, ge=0.0, description="m, search box padding around start/goal/obstacles")
+    hsa: HSASection = Field(default_factory=HSASection)
+
+    @model_validator(mode="after")
+    def _ends(self) -> "HSAReference":
+        for key in ("start", "goal"):
+            if getattr(self, key) is None:
+                raise ValueError(f"'{key}' is required when kind = \"hsa\"")
+        return self
+
+
+def plan_hsa(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
+    """Plan a ``kind = "hsa"`` reference (see the module docstring)."""
+    t_start = time.perf_counter()
+    c = common(ref)
+    start, goal, T, dims = c["start"], c["goal"], c["T"], c["dims"]
+    margin, alpha, beta, cond_max, obstacles = c["margin"], c["alpha"], c["beta"], c["cond_max"], c["obstacles"]
+    check_ends(robot, start, goal, cond_max)
+    n = int(ref.n_points)
+    n_samples = int(ref.n_samples)
+    hsa = {**HSA_DEFAULTS, **ref.hsa.model_dump()}
+    hseed = int(seed if hsa["seed"] is None else hsa["seed"])
+    times = np.linspace(0.0, T, n + 2)
+    ts = np.linspace(0.0, T, n_samples)
+    # search box: start, goal and obstacles, padded
+    pad = float(ref.box_pad)
+    pts = [start, goal] + [c_ + s * (r + margin) * np.eye(3)[k] for c_, r in obstacles for k in range(3) for s in (-1, 1)]
+    pts = np.array(pts)
+    lo3, hi3 = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    lo, hi = np.tile(lo3[:dims], n), np.tile(hi3[:dims], n)
+
+    def full_points(h):
+        P = h.reshape(n, dims)
+        if dims == 2:
+            P = np.column_stack([P, np.full(n, start[2])])
+        return np.vstack([start, P, goal])
+
+    def objective(h, worst=np.inf):
+        P = full_points(h)
+        X = TaskTrajectory(P, times).x(ts)
+        Cc, clear = obstacle_terms(X, obstacles, margin, dims)
+        cost = alpha * Cc + beta * path_length(X)
+        if clear < 0:
+            return cost + PENALTY
+        if cost >= worst:
+            return cost  # rejected anyway: skip the workspace check
+        if not workspace_check(robot, np.vstack([P, X]), cond_max=cond_max).ok.all():
+            return cost + PENALTY
+        return cost
+
+    # half of the initial memory near the straight line (jittered), half uniform in the box
+    rng = np.random.default_rng(hseed + 1)
+    line = np.array([start + (goal - start) * s for s in times[1:-1] / T])[:, :dims].ravel()
+    init = line + rng.normal(0.0, 0.02, (int(hsa["hms"]) // 2, n * dims))
+    res = harmony_search(objective, lo, hi, hms=int(hsa["hms"]), hmcr=float(hsa["hmcr"]), par=float(hsa["par"]),
+                         bandwidth=float(hsa["bandwidth"]),
+                         bandwidth_min=None if hsa["bandwidth_min"] is None else float(hsa["bandwidth_min"]),
+                         iterations=int(hsa["iterations"]), seed=hseed, init=init, bounded=True)
+    traj = TaskTrajectory(full_points(res.x), times)
+    return check_trajectory(robot, traj, obstacles, margin, dims, alpha, beta, c["n_check"], cond_max, res.history,
+                            time.perf_counter() - t_start, hseed, res.evaluations)
+
+
+def plan_reference(robot, ref_cfg: dict, seed: int = 0) -> PlanResult:
+    """Plan the reference of a ``[reference]`` table given as a dict (kind "hsa" or "spline")."""
+    ref_cfg = dict(ref_cfg)
+    ref_cfg.setdefault("kind", "hsa")
+    return _plan_any(robot, ref_cfg, seed)
+
+
+registry.register_reference("hsa", HSAReference, plan_hsa, "Harmony-Search spline among obstacles (eq. 46-51)")
