@@ -1,0 +1,92 @@
+"""The architecture's contracts: core below families (import-linter), a family added from outside
+the package runs end to end through `p2us-pin run`, one config system for every kind, the
+controllers' namespace, and the P2US default run unchanged by the redesign (same seeds, same digits)."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from p2us_pin.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+
+TOY = """
+[scenario]
+name = "toy"
+kind = "toy_swing"
+plugins = ["toy_family"]
+
+[[controllers]]
+name = "toy_pd"
+gains = { kp = 400.0, kd = 40.0 }
+
+[motion]
+q0 = [0.6, -0.4]
+duration = 1.0
+"""
+
+
+def test_import_contracts_hold(tmp_path):
+    """lint-imports on the package as installed (controllers/ inside p2us_pin)."""
+    pkg = tmp_path / "p2us_pin"
+    shutil.copytree(ROOT / "p2us_pin", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ROOT / "controllers", pkg / "controllers", ignore=shutil.ignore_patterns("__pycache__"))
+    exe = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
+    r = subprocess.run([exe, str(ROOT / "pyproject.toml")], cwd=tmp_path, capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(tmp_path)}, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "0 broken" in r.stdout and "layers" in r.stdout
+
+
+def test_toy_family_runs_through_the_cli_without_touching_the_core(tmp_path):
+    (tmp_path / "toy.toml").write_text(TOY)
+    shutil.copy(TESTS / "toy_family" / "pendulum.urdf", tmp_path / "pendulum.urdf")
+    env = {**os.environ, "PYTHONPATH": str(TESTS)}
+    r = subprocess.run([sys.executable, "-m", "p2us_pin.cli", "run", "toy.toml", "--out", "res", "--quiet"],
+                       cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    m = json.loads((tmp_path / "res" / "metrics.json").read_text())
+    assert m["controllers"]["toy_pd"]["final_error_rad"] < 1e-3  # computed torque settles in 1 s
+    assert (tmp_path / "res" / "config.toml").is_file() and (tmp_path / "res" / "timeseries_toy_pd.npz").is_file()
+    # the shared config system: a typo in the family's own table gets the did-you-mean error, exit 2
+    (tmp_path / "bad.toml").write_text(TOY.replace("duration = 1.0", "duraton = 1.0"))
+    r = subprocess.run([sys.executable, "-m", "p2us_pin.cli", "run", "bad.toml", "--quiet"], cwd=tmp_path,
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "motion.duraton: unknown key; did you mean 'duration'?" in r.stderr
+
+
+def test_unknown_kind_and_plugin_are_one_line_errors(tmp_path, capsys):
+    p = tmp_path / "k.toml"
+    p.write_text('[scenario]\nname = "x"\nkind = "trackin"\n')
+    assert main(["run", str(p), "--quiet"]) == 2
+    assert "unknown scenario kind; did you mean 'tracking'?" in capsys.readouterr().err
+    p.write_text('[scenario]\nname = "x"\nplugins = ["no_such_module_xyz"]\n')
+    assert main(["run", str(p), "--quiet"]) == 2
+    assert "cannot import 'no_such_module_xyz'" in capsys.readouterr().err
+
+
+def test_controllers_live_in_the_package_namespace(tmp_path):
+    code = ("import importlib.util, p2us_pin.controllers as c; "
+            "print(importlib.util.find_spec('controllers') is None, sorted(c.CONTROLLERS)[:3])")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                       env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("True")  # no global module named `controllers` outside a source checkout
+
+
+def test_p2us_maneuver1_metrics_identical_to_before_the_redesign(tmp_path):
+    """metrics.json of the default scenario equals, to the last digit, the one recorded before the
+    architecture change (same seeds): tests/data/baseline_metrics.json."""
+    base = json.loads((TESTS / "data" / "baseline_metrics.json").read_text())["p2us_maneuver1"]
+    assert main(["run", "p2us_maneuver1", "--out", str(tmp_path / "m1"), "--quiet"]) == 0
+    m = json.loads((tmp_path / "m1" / "metrics.json").read_text())
+    assert m["controllers"] == base["controllers"]
+    for k, v in base["plan"].items():
+        assert m["plan"][k] == v, k
