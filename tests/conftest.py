@@ -16,3 +16,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def root() -> Path:
     """The repository root (configs/, urdf/)."""
     return ROOT
+
+
+@pytest.fixture(scope="session")
+def p2us_robot():
+    """The bundled physical P2US model (read-only use: tests must not mutate it)."""
+    import p2us_pin as pp
+
+    return pp.load_robot("p2us")

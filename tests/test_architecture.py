@@ -13,7 +13,7 @@ from pathlib import Path
 
 from p2us_pin.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 TESTS = Path(__file__).resolve().parent
 
 TOY = """

@@ -15,7 +15,7 @@ import pytest
 from p2us_pin.cli import main
 from p2us_pin.core.config import dumps_toml
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 
 SHORT = {
     "scenario": {"name": "cli_short", "seed": 1},

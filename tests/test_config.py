@@ -14,7 +14,7 @@ from p2us_pin.core.config import dumps_toml, list_bundled_configs
 from p2us_pin.core.kinds import kind_of as scenario_kind
 from p2us_pin.core.errors import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 
 BASE = {
     "scenario": {"name": "t", "seed": 4},

@@ -14,7 +14,7 @@ import pytest
 import p2us_pin as pp
 from p2us_pin.core.scene import _CYL_FIX, close_visualizer, frame_times, live_view, meshcat_server, populate, robot_visuals, scene_html
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 
 
 @pytest.fixture(scope="module")

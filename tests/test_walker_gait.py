@@ -10,7 +10,7 @@ from p2us_pin.families.walker.collocation import named_values
 from p2us_pin.families.walker.gait_io import load_toml, optimize_gait, walker_spec
 from p2us_pin.families.walker.model import PinDynamics, joint_index, walker_model, walker_relabel
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 
 
 @pytest.fixture(scope="module")

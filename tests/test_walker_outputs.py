@@ -16,7 +16,7 @@ from p2us_pin.core.scene import robot_visuals
 from p2us_pin.families.walker.gait_io import gait_motion, load_trajectory, optimize_gait
 from p2us_pin.families.walker import run_walk
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 FPS = 25
 
 

@@ -17,7 +17,7 @@ from p2us_pin.core.errors import (
     URDFError,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 INERTIAL = ('<inertial><mass value="0.5"/>'
             '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>')
 

@@ -21,7 +21,7 @@ import p2us_pin as pp
 from p2us_pin.core.workspace import workspace_check
 
 SEED = 11
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT  # noqa: E402  (the repository root)
 
 
 def _box(robot):
