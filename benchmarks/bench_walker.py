@@ -70,12 +70,14 @@ def main(argv=None):
                                                           "peak_torques_Nm", "friction_cone_margin_N",
                                                           "max_local_error", "domain_durations_s")}))
     if not a.skip_walk:
-        w = run_walk(ROOT / "configs" / "walker_walk.toml", out / "walker_walk")
+        w = dict(run_walk(ROOT / "configs" / "walker_walk.toml", out / "walker_walk").metrics)
         # real-time factor is sensitive to other jobs on this shared 2-core machine: best of --repeat walks
-        from p2us_pin.families.walker.gait_io import load_trajectory
-        from p2us_pin.families.walker.walk import simulate
+        from p2us_pin.families.walker.models import walker_robot
+        from p2us_pin.families.walker.trajectory_io import load_trajectory
+        from p2us_pin.families.walker.walk import WalkSettings, simulate_walk
         tr = load_trajectory(out / "walker_gait" / "trajectory.npz")
-        rts = [simulate(tr, n_steps=20)["real_time_factor"] for _ in range(a.repeat)]
+        rts = [simulate_walk(tr, walker_robot(), walker_robot(), WalkSettings())["real_time_factor"]
+               for _ in range(a.repeat)]
         w["real_time_factor_runs"] = rts
         w["real_time_factor_best"] = max(rts)
         res["walker_walk"] = w

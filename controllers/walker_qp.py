@@ -1,108 +1,240 @@
-"""Task-space inverse-dynamics QP controller (proxsuite dense, warm started), numpy + proxsuite only.
+"""Inverse-dynamics QP controller of a floating-base robot on point contacts (proxsuite dense, warm started).
 
-It never touches Pinocchio: each tick receives M, h, the planar contact-point Jacobians (rows x, z) and
-the rows that hold the feet in contact with their drifts, all computed elsewhere.
+Pure numpy + proxsuite: everything model-based arrives in ``terms``
+(:class:`p2us_pin.core.terms.FullTerms` of the controller's *nominal* model at the measured state,
+with the rows of every candidate contact). Per tick, with the contact set ``K`` (the planned contacts
+of ``ref`` that are in touch, see :meth:`WalkerQP.contact_set`):
 
-Decision variables z = [a (nv), f (2 per contact point)] with f = (f_x, f_z) world-aligned.
-* equalities:  unactuated rows of the dynamics  M_u a + h_u = J_c,u^T f       (nv - nu rows)
-               no motion of each foot in contact  J_h a + dJ_h v = -kd J_h v   (3 rows for a flat foot:
-               heel x, z and toe z, i.e. its planar 3 DOF; 2 rows for a foot on one point)
-* inequalities: friction pyramid |f_x| <= mu f_z per point (hence f_z >= 0), torque limits on
-               tau = M_a a + h_a - J_c,a^T f
-* cost:        || a_task - a_des ||^2_W + w_f ||f - f_ref||^2 + reg ||z||^2 with a_task the HAT pitch and
-               joint accelerations and a_des = a_ff + Kp (q_ref - q) + Kd (v_ref - v).
-Torques are recovered from the actuated rows of the dynamics.
+Decision variables z = [a (nv), f (the rows of the contacts in K, world axes)].
+
+* equalities:  unactuated rows of the dynamics  M_u a + h_u = J_K,u^T f               (nv - na rows)
+               no motion of each body in contact  J_H a + dJ_H v = -kd_hold J_H v      (held rows H)
+* inequalities: friction pyramid |f_t| <= mu f_n per contact (hence f_n >= 0)
+               (:func:`p2us_pin.controllers.friction.friction_pyramid`), torque limits on
+               tau = M_a a + h_a - J_K,a^T f
+* cost:        sum_i w_i (a_i - a_des,i)^2 + w_force |f - f_ref|^2 + reg |z|^2,
+               a_des = a_ref + kp (q_ref - q) + kd (v_ref - v)   (every coordinate; weights w: 1 on
+               the actuated joints, ``w_base`` on the unactuated base coordinates)
+
+Held rows: a body touching at one point holds that point's rows; a rigid planar body touching at two
+points (a flat foot, heel and toe) has three degrees of freedom, so it holds the first point's rows and
+the second point's normal row (holding all four rows is redundant and made the QP report infeasibility).
+Torques come from the actuated rows of the dynamics, clipped to the limits.
+
+Every solve is checked: a status other than solved is retried once from a cold start, then raises
+:class:`QPFailed` (the simulation turns it into a diverged record with the tick).
 """
+
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import proxsuite
 
+from ._gains import parse_gains
+from .base import Controller
+from .friction import friction_pyramid
+from .registry import register
 
-class WalkerQP:
-    def __init__(self, nv: int, act_idx, tau_max, mu: float, w_task=None, w_force=1e-5, reg=1e-6,
-                 eps=1e-6, max_iter=200):
-        self.nv = nv
-        self.act = np.asarray(act_idx, int)
-        self.unact = np.array([i for i in range(nv) if i not in set(self.act.tolist())], int)
-        self.tau_max = np.asarray(tau_max, float)
-        self.mu = float(mu)
-        self.w_task = np.ones(nv) if w_task is None else np.asarray(w_task, float)
-        self.w_force = w_force
-        self.reg = reg
-        self.eps = eps
-        self.max_iter = max_iter
+SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+
+
+class QPFailed(RuntimeError):
+    """The controller's QP did not solve (``status``: proxsuite's status name)."""
+
+    def __init__(self, message: str, status: str):
+        super().__init__(message)
+        self.status = status
+
+
+@dataclass
+class ContactReference:
+    """What :class:`WalkerQP` tracks at one tick: full-coordinate ``q``, ``v``, ``a`` (nv,), the planned
+    contacts ``contacts`` (names) and their planned forces ``f`` (name -> rows) [N]."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    contacts: tuple = ()
+    f: dict = field(default_factory=dict)
+
+
+@register
+class WalkerQP(Controller):
+    """See the module docstring. ``bodies``: contact names grouped by rigid body, e.g.
+    ``{"foot_r": ("heel_r", "toe_r"), ...}`` (a contact alone on its body may be omitted);
+    ``tau_max`` (na,) actuator limits; ``w_base`` (nv - na,) weights of the unactuated coordinates."""
+
+    name = "walker_qp"
+    consumes = "full"
+    commands = "effort"
+    GAINS = {"kp": 400.0, "kd": 40.0, "mu": 0.54, "kd_hold": 20.0, "w_force": 1e-5, "reg": 1e-6}
+
+    def __init__(self, gains: dict | None = None, na: int = 6, *, tau_max=None, w_base=None, bodies=None,
+                 eps: float = 1e-6, max_iter: int = 200):
+        super().__init__()
+        g = parse_gains(self.name, self.GAINS, gains, 1, nonnegative=tuple(self.GAINS))
+        self.gains = {k: float(val[0]) for k, val in g.items()}
+        self.na = na
+        self.tau_max = np.full(na, np.inf) if tau_max is None else np.broadcast_to(np.asarray(tau_max, float), (na,)).copy()
+        self.w_base = None if w_base is None else np.asarray(w_base, float)
+        self.bodies = {k: tuple(v) for k, v in (bodies or {}).items()}
+        self.eps, self.max_iter = eps, max_iter
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        #: one proxsuite object per contact mode (rows per contact, held rows), warm started, and the
+        #: row layout of each contact set
         self._qps: dict = {}
-        self.last_info = {}
+        #: the last tick: contact set, accelerations, forces, torques, solver report
+        self.last: dict = {}
 
-    def _mode(self, nf, nh):
-        """Per contact mode (numbers of force and held rows): QP object and constant blocks."""
-        key = (nf, nh)
+    def params(self) -> dict:
+        return {**self.gains, "tau_max": self.tau_max.tolist(),
+                "w_base": None if self.w_base is None else self.w_base.tolist(), "bodies": self.bodies}
+
+    # ------------------------------------------------------------------------------------------
+    def contact_set(self, ref: ContactReference, in_touch) -> tuple:
+        """The planned contacts that are in touch (all planned ones when none is)."""
+        k = tuple(c for c in ref.contacts if c in in_touch)
+        return k or tuple(ref.contacts)
+
+    def held(self, contacts: tuple, terms) -> list[tuple[str, tuple[int, ...]]]:
+        """(contact, local row indices) held at zero acceleration, body after body in the order of
+        ``bodies`` (see the module docstring)."""
+        groups = [[p for p in pts if p in contacts] for pts in self.bodies.values()]
+        grouped = {p for g in groups for p in g}
+        groups = [g for g in groups if g] + [[c] for c in contacts if c not in grouped]
+        out = []
+        for on in groups:
+            d = len(terms.axes[terms.contacts.index(on[0])])
+            out.append((on[0], tuple(range(d))))
+            for p in on[1:]:
+                out.append((p, (len(terms.axes[terms.contacts.index(p)]) - 1,)))
+        return out
+
+    def compute(self, t, dt, state, terms, ref: ContactReference):
+        g = self.gains
+        q, v = np.asarray(state.q, float), np.asarray(state.v, float)
+        a_des = ref.a + g["kp"] * (ref.q - q) + g["kd"] * (ref.v - v)
+        K = self.contact_set(ref, getattr(state, "in_touch", ref.contacts))
+        return self.solve(terms, v, a_des, K, ref.f)
+
+    # ------------------------------------------------------------------------------------------
+    def _weights(self, terms):
+        nv = terms.M.shape[0]
+        B = terms.B
+        if np.all(np.sum(B != 0, axis=0) == 1) and np.all(B[B != 0] == 1):
+            act = np.array([int(np.flatnonzero(B[:, j])[0]) for j in range(B.shape[1])])  # actuator order
+        else:
+            act = np.flatnonzero(np.any(B != 0, axis=1))
+        w = np.ones(nv)
+        unact = np.setdiff1d(np.arange(nv), act)
+        if self.w_base is not None:
+            w[unact] = self.w_base
+        return w, act, unact
+
+    def _layout(self, terms, contacts: tuple):
+        """(force rows in J_k, rows per contact, held rows in J_k) of a contact set (cached per set)."""
+        key = ("layout", contacts, terms.contacts)
+        lay = self._qps.get(key)
+        if lay is None:
+            rows_f = [np.arange(terms.rows_of(c).start, terms.rows_of(c).stop) for c in contacts]
+            held = self.held(contacts, terms)
+            lay = self._qps[key] = (np.concatenate(rows_f) if rows_f else np.zeros(0, int), [len(r) for r in rows_f],
+                                    np.array([terms.rows_of(c).start + k for c, ks in held for k in ks], dtype=int))
+        return lay
+
+    def _mode(self, terms, nf, dims, nh):
+        key = (tuple(dims), nh)
         m = self._qps.get(key)
         if m is None:
-            nv = self.nv
-            n = nv + nf
-            nu, na = len(self.unact), len(self.act)
-            npnt = nf // 2
-            qp = proxsuite.proxqp.dense.QP(n, nu + nh, 2 * npnt + na)
+            nv = terms.M.shape[0]
+            w, act, unact = self._weights(terms)
+            n, nu, na = nv + nf, len(unact), len(act)
+            C0 = friction_pyramid(self.gains["mu"], dims) if dims else np.zeros((0, 0))
+            ncone = C0.shape[0]
+            qp = proxsuite.proxqp.dense.QP(n, nu + nh, ncone + na)
             qp.settings.eps_abs = self.eps
             qp.settings.max_iter = self.max_iter
             qp.settings.verbose = False
             qp.settings.compute_timings = True
-            C = np.zeros((2 * npnt + na, n))
-            for i in range(npnt):
-                C[2 * i, nv + 2 * i:nv + 2 * i + 2] = [-1.0, self.mu]      # mu fz - fx >= 0
-                C[2 * i + 1, nv + 2 * i:nv + 2 * i + 2] = [1.0, self.mu]   # mu fz + fx >= 0
+            C = np.zeros((ncone + na, n))
+            C[:ncone, nv:] = C0
             H = np.zeros((n, n))
-            H[:nv, :nv] = np.diag(self.w_task)
-            H[nv:, nv:] = self.w_force * np.eye(nf)
-            H += self.reg * np.eye(n)
-            lo = np.zeros(2 * npnt + na)
-            up = np.full(2 * npnt + na, 1e20)
-            m = {"qp": qp, "init": False, "A": np.zeros((nu + nh, n)), "b": np.zeros(nu + nh), "C": C,
-                 "H": H, "g": np.zeros(n), "lo": lo, "up": up, "npnt": npnt}
+            H[:nv, :nv] = np.diag(w)
+            H[nv:, nv:] = self.gains["w_force"] * np.eye(nf)
+            H += self.gains["reg"] * np.eye(n)
+            m = {"qp": qp, "init": False, "A": np.zeros((nu + nh, n)), "b": np.zeros(nu + nh), "C": C, "H": H,
+                 "g": np.zeros(n), "lo": np.zeros(ncone + na), "up": np.full(ncone + na, 1e20), "ncone": ncone,
+                 "w": w, "act": act, "unact": unact, "dims": dims}
             self._qps[key] = m
         return m
 
-    def solve(self, M, h, Jc, Jh, dJh_v, v, a_des, f_ref=None, kd_hold=20.0):
-        """Jc: (2 nc, nv) point Jacobians (x, z per point); Jh, dJh_v: held rows.  Returns (tau, a, f)."""
+    def solve(self, terms, v, a_des, contacts, f_ref=None):
+        """One QP for the contact set ``contacts``; returns the torques (na,) and fills :attr:`last`."""
         t0 = time.perf_counter()
-        nv = self.nv
-        nf = Jc.shape[0]
-        nh = Jh.shape[0]
-        m = self._mode(nf, nh)
-        nu = len(self.unact)
-        A, b, C, g, lo, up = m["A"], m["b"], m["C"], m["g"], m["lo"], m["up"]
-        # equalities: unactuated dynamics rows, held contact rows
-        A[:nu, :nv] = M[self.unact]
-        A[:nu, nv:] = -Jc[:, self.unact].T
-        b[:nu] = -h[self.unact]
+        M, h = terms.M, terms.h
+        nv = M.shape[0]
+        rows_f, dims, rows_h = self._layout(terms, tuple(contacts))
+        Jc = terms.Jk[rows_f]
+        Jh, dJh_v = terms.Jk[rows_h], terms.dJk_v[rows_h]
+        nf, nh = Jc.shape[0], len(rows_h)
+        m = self._mode(terms, nf, dims, nh)
+        act, unact, nu = m["act"], m["unact"], len(m["unact"])
+        A, b, C, gv, lo, up = m["A"], m["b"], m["C"], m["g"], m["lo"], m["up"]
+        A[:nu, :nv] = M[unact]
+        A[:nu, nv:] = -Jc[:, unact].T
+        b[:nu] = -h[unact]
         if nh:
             A[nu:, :nv] = Jh
-            b[nu:] = -dJh_v - kd_hold * (Jh @ v)
-        # inequalities: friction pyramid rows are constant; torque rows
-        r0 = 2 * m["npnt"]
-        C[r0:, :nv] = M[self.act]
-        C[r0:, nv:] = -Jc[:, self.act].T
-        ha = h[self.act]
-        lo[r0:] = -self.tau_max - ha
-        up[r0:] = self.tau_max - ha
-        g[:nv] = -self.w_task * a_des
-        g[nv:] = 0.0 if f_ref is None else -self.w_force * f_ref
+            b[nu:] = -dJh_v - self.gains["kd_hold"] * (Jh @ v)
+        r0 = m["ncone"]
+        C[r0:, :nv] = M[act]
+        C[r0:, nv:] = -Jc[:, act].T
+        ha = h[act]
+        lim = np.where(np.isfinite(self.tau_max), self.tau_max, 1e20)
+        lo[r0:] = -lim - ha
+        up[r0:] = lim - ha
+        gv[:nv] = -m["w"] * a_des
+        fr = np.concatenate([f_ref[c] if c in f_ref else np.zeros(d) for c, d in zip(contacts, dims)]) \
+            if (f_ref and dims) else np.zeros(nf)
+        gv[nv:] = -self.gains["w_force"] * fr
         qp = m["qp"]
         if not m["init"]:
-            qp.init(m["H"], g, A, b, C, lo, up)
+            qp.init(m["H"], gv, A, b, C, lo, up)
             m["init"] = True
         else:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.update(None, g, A, b, C, lo, up)
+            qp.update(None, gv, A, b, C, lo, up)
         qp.solve()
+        retried = False
+        if qp.results.info.status != SOLVED:
+            first = qp.results.info.status.name
+            cold = proxsuite.proxqp.dense.QP(nv + nf, A.shape[0], C.shape[0])
+            cold.settings.eps_abs = self.eps
+            cold.settings.max_iter = 10 * self.max_iter
+            cold.settings.verbose = False
+            cold.settings.compute_timings = True
+            cold.init(m["H"], gv, A, b, C, lo, up)
+            cold.solve()
+            if cold.results.info.status != SOLVED:
+                raise QPFailed(f"controller '{self.name}': QP status {cold.results.info.status.name} "
+                               f"(warm start: {first}) with contacts {list(contacts)}", cold.results.info.status.name)
+            m["qp"] = qp = cold
+            retried = True
         z = qp.results.x
         a, f = z[:nv].copy(), z[nv:].copy()
-        tau = M[self.act] @ a + ha - Jc[:, self.act].T @ f
-        self.last_info = {"status": str(qp.results.info.status), "iter": int(qp.results.info.iter),
-                          "solve_us": float(qp.results.info.solve_time),
-                          "tick_us": (time.perf_counter() - t0) * 1e6, "n": nv + nf}
-        return np.clip(tau, -self.tau_max, self.tau_max), a, f
+        tau = M[act] @ a + ha - Jc[:, act].T @ f
+        # tau_a with B tau_a = tau on the actuated rows (the identity for joint actuators in actuator order)
+        Ba = terms.B[act]
+        tau_a = np.linalg.solve(Ba, tau) if Ba.shape[0] == Ba.shape[1] else np.linalg.lstsq(Ba, tau, rcond=None)[0]
+        self.last = {"contacts": tuple(contacts), "a": a, "f": {c: f[sum(dims[:i]):sum(dims[:i + 1])]
+                                                               for i, c in enumerate(contacts)},
+                     "status": qp.results.info.status.name, "iter": int(qp.results.info.iter), "retried": retried,
+                     "solve_us": float(qp.results.info.solve_time), "tick_us": (time.perf_counter() - t0) * 1e6,
+                     "n": nv + nf}
+        return np.clip(tau_a, -self.tau_max, self.tau_max)

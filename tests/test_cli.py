@@ -157,15 +157,16 @@ def test_info_still_works(capsys):
 
 
 def test_walker_configs_run_through_the_pipeline(tmp_path, monkeypatch, capsys):
-    import p2us_pin.families.walker.walk as walk
+    import p2us_pin.families.walker.walk_run as walk_run
 
     seen = {}
 
-    def fake_walk(cfg):  # stand-in for the walk: records the validated config
+    def fake_walk(cfg, tr):  # stand-in for the walk: records the validated config
         seen["steps"] = cfg.walk.steps
         return {"steps": 3, "fell": False}, None
 
-    monkeypatch.setattr(walk, "walk_from_config", fake_walk)
+    monkeypatch.setattr(walk_run, "gait_trajectory", lambda cfg: ([], {}))   # no gait solve
+    monkeypatch.setattr(walk_run, "walk_from_config", fake_walk)
     cfg = tmp_path / "w.toml"
     cfg.write_text('[scenario]\nkind = "walker_walk"\nname = "w"\n[walk]\nsteps = 3\n')
     assert main(["run", str(cfg), "--out", str(tmp_path / "w")]) == 0

@@ -4,7 +4,8 @@ import pytest
 
 from p2us_pin.families.walker.collocation import Domain, local_errors, warm_start
 from p2us_pin.families.walker.kelly5 import B, Kelly5Problem, kelly5_relabel
-from p2us_pin.families.walker.model import PinDynamics, kelly5_floating_model
+from p2us_pin.core.contact_dynamics import held_acceleration, held_rows, plastic_impact
+from p2us_pin.families.walker.models import kelly5_floating_robot, kelly5_robot, plane_position
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +43,9 @@ def test_constraints_satisfied_at_solution(solved):
             np.testing.assert_allclose(q[:, 1:] - q[:, :-1], h / 2 * (v[:, 1:] + v[:, :-1]), atol=1e-8)
             np.testing.assert_allclose(v[:, 1:] - v[:, :-1], h / 2 * (a[:, 1:] + a[:, :-1]), atol=1e-8)
         # dynamics from Pinocchio at every point: M a + h = B u
-        dyn = p.dyn
         for j in range(d["q"].shape[1]):
-            lhs = dyn.mass(d["q"][:, j]) @ d["a"][:, j] + dyn.nle(d["q"][:, j], d["v"][:, j])
+            terms = p.robot.full_terms(d["q"][:, j], d["v"][:, j])
+            lhs = terms.M @ d["a"][:, j] + terms.h
             np.testing.assert_allclose(lhs, B @ d["u"][:, j], atol=1e-6)
 
 
@@ -52,15 +53,14 @@ def test_boundary_impact_and_periodicity(solved):
     p, r, tr = solved[("hs_separated", 25)]
     d = tr[0]
     q0, qN, v0, vN = d["q"][:, 0], d["q"][:, -1], d["v"][:, 0], d["v"][:, -1]
-    dyn = p.dyn
-    dyn.kinematics(qN)
-    np.testing.assert_allclose(dyn.frame_pos("swing_foot"), [0.5, 0.0], atol=1e-8)
+    np.testing.assert_allclose(plane_position(p.robot, qN, "swing_foot"), [0.5, 0.0], atol=1e-8)
     R = kelly5_relabel()
     np.testing.assert_allclose(q0, R @ qN, atol=1e-8)
     # impact recomputed with Pinocchio on the floating model equals the NLP's post-impact state
-    fl = PinDynamics(kelly5_floating_model())
+    fl = kelly5_floating_robot()
     qe, ve = np.concatenate([[0, 0], qN]), np.concatenate([[0, 0], vN])
-    vp, imp = fl.impact(qe, ve, ["swing_foot"])
+    terms = fl.full_terms(qe, ve, ["swing_foot"])
+    vp, imp = plastic_impact(terms, ve, held_rows(terms, ["swing_foot"]))
     np.testing.assert_allclose(vp, r["v_plus"], atol=1e-7)
     np.testing.assert_allclose(v0, R @ vp[2:], atol=1e-7)
     assert imp[1] > 0          # the ground pushes on the landing foot
@@ -106,21 +106,21 @@ def test_local_error_is_zero_for_a_true_trajectory():
     """Feed the re-integrator a trajectory produced by the true dynamics: its local error must vanish,
     while a perturbed one must not (the metric can fail)."""
     from scipy.integrate import solve_ivp
-    dyn = PinDynamics(Kelly5Problem.__init__.__globals__["kelly5_model"]())
+    robot = kelly5_robot()
     N, T = 10, 0.3
     t = np.linspace(0, T, N + 1)
     U = np.array([np.sin(3 * t), np.cos(2 * t), 0.5 * t, -t]) * 5
     def ufun(tt):
         return np.array([np.interp(tt, t, U[i]) for i in range(4)])
     def rhs(tt, x):
-        return np.concatenate([x[5:], dyn.forward(x[:5], x[5:], B @ ufun(tt))[0]])
+        return np.concatenate([x[5:], held_acceleration(robot.full_terms(x[:5], x[5:]), B @ ufun(tt), [])[0]])
     x0 = np.concatenate([[0.1, -0.2, 0.1, 0.2, 0.3], np.zeros(5)])
     sol = solve_ivp(rhs, (0, T), x0, t_eval=t, method="DOP853", rtol=1e-12, atol=1e-12, max_step=T / N / 4)
     tr = [{"t": t, "q": sol.y[:5], "v": sol.y[5:], "u": U, "mid": np.zeros(N + 1, bool)}]
-    e = local_errors(dyn, B, tr, [Domain("ss", N, T)], "trapezoid")[0]
+    e = local_errors(robot, B, tr, [Domain("ss", N, T)], "trapezoid")[0]
     assert e.max() < 1e-8
     tr[0]["v"] = tr[0]["v"] + 1e-3
-    e2 = local_errors(dyn, B, tr, [Domain("ss", N, T)], "trapezoid")[0]
+    e2 = local_errors(robot, B, tr, [Domain("ss", N, T)], "trapezoid")[0]
     assert e2.max() > 1e-4
 
 

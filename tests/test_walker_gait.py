@@ -5,18 +5,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from p2us_pin.families.walker.gait import ACTUATED, WalkerGaitProblem, actuation_matrix
+from p2us_pin.core.contact_dynamics import held_rows, plastic_impact
 from p2us_pin.families.walker.collocation import named_values
-from p2us_pin.families.walker.gait_io import load_toml, optimize_gait, walker_spec
-from p2us_pin.families.walker.model import PinDynamics, joint_index, walker_model, walker_relabel
+from p2us_pin.families.walker.gait import WalkerGaitProblem
+from p2us_pin.families.walker.models import (ACTUATED, joint_index, plane_jacobians, plane_position, walker_relabel,
+                                             walker_robot)
+from p2us_pin.families.walker.optimize import load_gait_config, optimize_gait, walker_spec
 
 from conftest import ROOT  # noqa: E402  (the repository root)
 
 
 @pytest.fixture(scope="module")
 def gait():
-    cfg = load_toml(ROOT / "configs/walker_gait.toml")
-    spec = walker_spec(cfg, cfg["collocation"]["method"])
+    spec = walker_spec(load_gait_config(ROOT / "configs/walker_gait.toml"))
     prob = WalkerGaitProblem(spec)
     res = prob.solve()
     tr = prob.analyse(res)
@@ -35,56 +36,58 @@ def test_gait_converges_fast_with_human_like_figures(gait):
 
 def test_gait_dynamics_and_contacts_from_pinocchio(gait):
     prob, res, tr = gait
-    model = walker_model()
-    dyn = PinDynamics(model)
-    B = actuation_matrix(model)
+    robot = walker_robot()
+    model = robot.model
+    B = robot.B
     mu = prob.spec.mu
-    ulim = np.array([model.effortLimit[joint_index(model, n)] for n in ACTUATED])
+    ulim = np.array([model.effortLimit[joint_index(robot, n)] for n in ACTUATED])
     for d in tr:
         for j in range(d["q"].shape[1]):
             q, v, a, u = d["q"][:, j], d["v"][:, j], d["a"][:, j], d["u"][:, j]
-            dyn.kinematics(q)
+            terms = robot.full_terms(q, v, list(d["f"]))
             rhs = B @ u
             for fr, f in d["f"].items():
-                rhs = rhs + dyn.frame_jac(fr).T @ f[:, j]
+                rhs = rhs + terms.Jk[terms.rows_of(fr)].T @ f[:, j]
                 assert f[1, j] >= -1e-7 and abs(f[0, j]) <= mu * f[1, j] + 1e-6   # cone, unilateral
-                assert abs(dyn.frame_pos(fr)[1]) < 1e-3                          # contact on the ground
-            np.testing.assert_allclose(dyn.mass(q) @ a + dyn.nle(q, v), rhs, atol=1e-6)
+                assert abs(plane_position(robot, q, fr)[1]) < 1e-3                # contact on the ground
+            np.testing.assert_allclose(terms.M @ a + terms.h, rhs, atol=1e-6)
             assert np.all(np.abs(u) <= ulim + 1e-6)
-            kn = [joint_index(model, n) for n in ("knee_r", "knee_l")]
+            kn = [joint_index(robot, n) for n in ("knee_r", "knee_l")]
             assert np.all(q[kn] >= -1e-8)                                          # no hyperextension
             assert abs(q[2]) <= np.deg2rad(prob.spec.pitch_max_deg) + 1e-8
     # swing foot clears the ground in mid-swing
     d0 = tr[0]
     mid = d0["q"].shape[1] // 2
-    dyn.kinematics(d0["q"][:, mid])
-    assert dyn.frame_pos("toe_l")[1] >= prob.spec.clearance - 1e-6
+    assert plane_position(robot, d0["q"][:, mid], "toe_l")[1] >= prob.spec.clearance - 1e-6
+
+
+def _impact(robot, q, v, held):
+    names = list(dict.fromkeys(c for c, _ in held))
+    terms = robot.full_terms(q, v, names)
+    return plastic_impact(terms, v, held_rows(terms, held))
 
 
 def test_gait_impacts_and_periodicity(gait):
     prob, res, tr = gait
-    model = walker_model()
-    dyn = PinDynamics(model)
-    P = walker_relabel(model)
+    robot = walker_robot()
+    P = walker_relabel(robot)
     vals = named_values(prob.col, res["w"])
     L = res["step_length_m"]
-    # toe strike: Pinocchio's plastic impact of the landing left foot reproduces the NLP's v+
+    # toe strike: the core's plastic impact of the landing left foot reproduces the NLP's v+
     qb, vb = tr[2]["q"][:, -1], tr[2]["v"][:, -1]
-    rows = [("heel_l", ("x", "z")), ("toe_l", ("z",))]
-    vp, imp = dyn.impact(qb, vb, rows)
+    vp, imp = _impact(robot, qb, vb, [("heel_l", ("x", "z")), ("toe_l", ("z",))])
     np.testing.assert_allclose(vp, vals["v_plus_ts"], atol=1e-6)
     # heel strike
     qa, va = tr[1]["q"][:, -1], tr[1]["v"][:, -1]
-    vpa, _ = dyn.impact(qa, va, [("toe_r", ("x", "z")), ("heel_l", ("x", "z"))])
+    vpa, _ = _impact(robot, qa, va, [("toe_r", ("x", "z")), ("heel_l", ("x", "z"))])
     np.testing.assert_allclose(vpa, vals["v_plus_hs"], atol=1e-6)
     np.testing.assert_allclose(tr[2]["v"][:, 0], vpa, atol=1e-6)
     # periodicity with the relabel and the step shift
-    shift = np.zeros(model.nq); shift[0] = L
+    shift = np.zeros(robot.nq); shift[0] = L
     np.testing.assert_allclose(P @ qb - tr[0]["q"][:, 0], shift, atol=1e-7)
     np.testing.assert_allclose(P @ vp, tr[0]["v"][:, 0], atol=1e-6)
     # the old stance toe lifts off after the toe strike
-    dyn.kinematics(qb)
-    assert (dyn.frame_jac("toe_r") @ vp)[1] >= -1e-8
+    assert (plane_jacobians(robot, qb, ["toe_r"])[0] @ vp)[1] >= -1e-8
     # all four domains' durations are in their bounds
     for T, (lo, hi) in zip(res["domain_durations_s"], prob.spec.T_bounds):
         assert lo - 1e-8 <= T <= hi + 1e-8
@@ -107,6 +110,8 @@ def test_optimize_gait_writes_outputs(tmp_path):
     ('[problem]\nmodel = "walker"\n[gait]\nmu = "high"\n', "gait.mu"),
     ('[problem]\nmodel = "walker"\n[collocation]\nsegments = [3, 3]\n', "collocation.segments"),
     ('[solver]\ntol = -1.0\n', "solver.tol"),
+    ('[solver]\ntoll = 1e-9\n', "solver.toll"),
+    ('[gait]\nspeed = 1.0\n', r"the \[gait\] table is for problem"),
 ])
 def test_bad_config_values_raise_value_error_naming_the_key(tmp_path, text, key):
     p = tmp_path / "bad.toml"
@@ -118,14 +123,14 @@ def test_bad_config_values_raise_value_error_naming_the_key(tmp_path, text, key)
 # --- closed loop -----------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def walk(gait):
-    from p2us_pin.families.walker.walk import simulate
+    from p2us_pin.families.walker.walk import WalkSettings, simulate_walk
     prob, res, tr = gait
-    return tr, simulate(tr, n_steps=20, mu=prob.spec.mu)
+    return tr, simulate_walk(tr, walker_robot(), walker_robot(), WalkSettings(steps=20, mu=prob.spec.mu))
 
 
 def test_closed_loop_walk_acceptance(walk):
     tr, r = walk
-    assert not r["fell"] and r["steps"] >= 20
+    assert not r["fell"] and r["failure"] is None and r["steps"] >= 20
     assert r["friction_cone_violations"] == 0
     assert r["max_slip_per_step_m"] <= 1e-3
     assert abs(r["mean_step_length_m"] / r["planned_step_length_m"] - 1) <= 0.05
@@ -134,24 +139,27 @@ def test_closed_loop_walk_acceptance(walk):
 
 def test_push_recovery_and_failure(gait):
     """A moderate HAT push is recovered within 3 steps; a large one is not (the check can fail)."""
-    from p2us_pin.families.walker.walk import simulate
+    from p2us_pin.families.walker.walk import WalkSettings, simulate_walk
     prob, res, tr = gait
-    r = simulate(tr, n_steps=10, push=(4, 15.0, 0.1))
+    s = WalkSettings(steps=10)
+    r = simulate_walk(tr, walker_robot(), walker_robot(), s, push=(4, 15.0, 0.1))
     assert not r["fell"] and r["steps"] >= 10
     L = np.array(r["step_lengths_m"])[6:]
     assert np.all(np.abs(L / r["planned_step_length_m"] - 1) < 0.1)
-    r2 = simulate(tr, n_steps=10, push=(4, 80.0, 0.1))
+    r2 = simulate_walk(tr, walker_robot(), walker_robot(), s, push=(4, 80.0, 0.1))
     assert r2["fell"] or r2["steps"] < 10
 
 
 def test_absolute_work_objective_with_slacks_equals_integral_of_abs_power():
-    spec = walker_spec({}, "hs_separated")
+    from p2us_pin.families.walker.config import GaitFile, check_gait
+    cfg = check_gait(GaitFile.model_validate({"scenario": {"name": "w"}, "problem": {"model": "walker"}}))
+    spec = walker_spec(cfg)
     spec.objective, spec.N = "work", (8, 5, 4)
     prob = WalkerGaitProblem(spec)
     res = prob.solve()
     assert res["success"], res["status"]
     tr = prob.col.trajectory(res["w"])
-    B = actuation_matrix(walker_model())
+    B = walker_robot().B
     L = float(prob.col.eval_expr(prob.L, res["w"])[0])
     total = 0.0
     for d in tr:

@@ -13,8 +13,9 @@ import umsgpack
 
 import p2us_pin as pp
 from p2us_pin.core.scene import robot_visuals
-from p2us_pin.families.walker.gait_io import gait_motion, load_trajectory, optimize_gait
-from p2us_pin.families.walker import run_walk
+from p2us_pin.families.walker import optimize_gait, run_walk
+from p2us_pin.families.walker.scenes import gait_motion
+from p2us_pin.families.walker.trajectory_io import load_trajectory
 
 from conftest import ROOT  # noqa: E402  (the repository root)
 FPS = 25
@@ -187,8 +188,9 @@ def test_kelly5_scene_and_renamed_or_bad_scene_keys(tmp_path):
     anim, fps = _animation(html)
     frames, _ = next(iter(anim.values()))[".position"]
     assert abs(frames[-1] / fps - g["step_time_s"]) < 1.0 / fps
-    for bad, key in ((text + "scene_steps = 2\n", "output.scene_steps"), (text + "animation = true\n", "output.animation"),
-                     (text.replace("scene_fps = 25", "scene_fps = 100"), "output.scene_fps")):
+    for bad, key in ((text + "scene_steps = 2\n", "outputs.scene_steps"), (text + "animation = true\n", "outputs.animation"),
+                     (text.replace("scene_fps = 25", "scene_fps = 100"), "outputs.scene_fps"),
+                     (text.replace("[outputs]", "[output]"), "output: unknown key; did you mean 'outputs'")):
         assert bad != text
         p.write_text(bad)
         with pytest.raises(ValueError, match=key.replace(".", r"\.")):

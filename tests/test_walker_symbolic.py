@@ -3,13 +3,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from p2us_pin.families.walker.model import kelly5_floating_model, kelly5_model, walker_model
+from p2us_pin.families.walker.models import kelly5_floating_robot, kelly5_robot, walker_robot
 from p2us_pin.families.walker.symbolic import SymbolicModel
 
 CASES = [
-    (kelly5_model, ["swing_foot", "torso_top"]),
-    (kelly5_floating_model, ["swing_foot"]),
-    (walker_model, ["heel_r", "toe_r", "heel_l", "toe_l", "hat"]),
+    (lambda: kelly5_robot().model, ["swing_foot", "torso_top"]),
+    (lambda: kelly5_floating_robot().model, ["swing_foot"]),
+    (lambda: walker_robot().model, ["heel_r", "toe_r", "heel_l", "toe_l", "hat"]),
 ]
 
 
@@ -47,7 +47,7 @@ def test_symbolic_matches_pinocchio(factory, frames):
 
 def test_gravity_and_mass_are_read_from_the_model():
     """Changing the Pinocchio model (gravity, a link mass) must change the generated expressions."""
-    model = kelly5_model().copy()
+    model = kelly5_robot().model.copy()
     q = np.array([0.1, -0.2, 0.3, 0.2, 0.4])
     s0 = SymbolicModel(model, [])
     g0 = np.array(s0.nle(q, np.zeros(5))).ravel()
@@ -64,7 +64,7 @@ def test_gravity_and_mass_are_read_from_the_model():
 
 
 def test_unsupported_joint_raises():
-    model = pin.buildModelFromUrdf(str(__import__("p2us_pin.families.walker.model", fromlist=["x"]).KELLY5_URDF),
-                                   pin.JointModelFreeFlyer())
+    from p2us_pin.core.urdf_io import bundled_dir
+    model = pin.buildModelFromUrdf(str(bundled_dir() / "kelly5.urdf"), pin.JointModelFreeFlyer())
     with pytest.raises(ValueError):
         SymbolicModel(model, [])

@@ -87,4 +87,28 @@
   <link name="swing_foot">
     <visual name="swing_contact"><origin xyz="0 0.07 0"/><geometry><sphere radius="0.02"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
   </link>
+
+  <!-- Actuation: knees and hips (the stance ankle is passive). The swing foot is a unilateral point contact
+       (sagittal plane, rows x, z): heel strike is its plastic impact (on kelly5_floating.urdf). -->
+  <transmission name="stance_knee_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="stance_knee"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="stance_knee_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="stance_hip_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="stance_hip"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="stance_hip_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="swing_hip_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="swing_hip"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="swing_hip_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="swing_knee_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="swing_knee"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="swing_knee_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <contact name="swing_foot" link="swing_foot" type="point" plane="xz"/>
 </robot>

@@ -131,4 +131,42 @@
   <link name="toe_l">
     <visual name="toe_l"><origin xyz="0 0.09 0"/><geometry><sphere radius="0.015"/></geometry><material name="contact_dark"><color rgba="0.15 0.15 0.15 1"/></material></visual>
   </link>
+
+  <!-- Actuation: the six leg joints (the planar base x, z, pitch is unactuated: an under-actuated floating
+       base). Contacts: heel and toe of each foot are unilateral point contacts with the ground z = 0 in the
+       sagittal plane (rows x, z); the friction coefficient is set by the scenario (walk.mu). -->
+  <transmission name="hip_r_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="hip_r"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="hip_r_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="knee_r_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="knee_r"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="knee_r_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="ankle_r_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="ankle_r"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="ankle_r_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="hip_l_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="hip_l"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="hip_l_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="knee_l_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="knee_l"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="knee_l_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <transmission name="ankle_l_transmission">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="ankle_l"><hardwareInterface>hardware_interface/EffortJointInterface</hardwareInterface></joint>
+    <actuator name="ankle_l_actuator"><mechanicalReduction>1</mechanicalReduction></actuator>
+  </transmission>
+  <contact name="heel_r" link="heel_r" type="point" plane="xz"/>
+  <contact name="toe_r" link="toe_r" type="point" plane="xz"/>
+  <contact name="heel_l" link="heel_l" type="point" plane="xz"/>
+  <contact name="toe_l" link="toe_l" type="point" plane="xz"/>
 </robot>

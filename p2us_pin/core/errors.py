@@ -52,3 +52,14 @@ class SimulationDiverged(P2usError):
     def __init__(self, message: str, log=None):
         super().__init__(message)
         self.log = log
+
+
+class QPSolveError(SimulationDiverged):
+    """A quadratic program (a contact plant's impulses, a QP controller's accelerations and forces)
+    did not solve at some tick: the message names the solver, the tick, the time and the status;
+    ``log`` holds everything computed up to that tick."""
+
+    def __init__(self, message: str, log=None, tick: int | None = None, status: str = ""):
+        super().__init__(message, log)
+        self.tick = tick
+        self.status = status

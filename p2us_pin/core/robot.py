@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from .constraints import PointContact, RevoluteLoop, RollingWheel
+from .constraints import PointContact, RevoluteLoop, RollingWheel, skew
 from .errors import AssemblyError, SingularityError, UnreachableError
 from .terms import FullTerms, ReducedTerms
 from .urdf_io import LoopSpec, URDFDescription
@@ -611,29 +611,97 @@ class Robot:
             Jtd = np.vstack([dJf[:3] @ S + Jf[:3] @ Sd, Ei @ (Jwd - Ed @ Ei @ Jw)])
         return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd, B=Br)
 
-    def full_terms(self, q: np.ndarray, v: np.ndarray, contacts=()) -> FullTerms:
-        """Dynamics in the full coordinates with the Jacobians of the active contacts.
+    def full_terms(self, q: np.ndarray, v: np.ndarray, contacts=(), drift: bool = True) -> FullTerms:
+        """Dynamics in the full coordinates with the Jacobians of a set of contacts.
 
         ``M a + h = B tau_a + J_k^T f`` with ``h`` = Coriolis + gravity (``nonLinearEffects``) and, for
-        the contacts named in ``contacts`` (an active contact set), ``J_k`` (rows x nv, world frame)
-        and the drift ``dJ_k v`` (classical acceleration of the contact points at a = 0), together with
-        the always-active constraint rows ``J_c``, ``dJ_c v``.
+        the contacts named in ``contacts`` (an active or candidate contact set, in that order), ``J_k``
+        (rows x nv, world frame: the rows of each contact's plane), the drift ``dJ_k v`` (classical
+        acceleration of the contact points at a = 0; zeros without ``drift``) and the points' world
+        positions ``pk``, together with the always-active constraint rows ``J_c``, ``dJ_c v``.
         """
         m, d = self.model, self.data
         M = pin.crba(m, d, q)
         h = pin.nonLinearEffects(m, d, q, v).copy()
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
-        Jk, dk, names = [], [], []
-        for name in contacts:
-            c = self.contacts[name]
-            Jk.append(c.jacobian(m, d))
-            dk.append(c.jacobian_dot(m, d, v) @ v)
-            names.append(name)
+        names = tuple(contacts)
+        Jk, dJk_v, pk = self._contact_block(names, v, drift)
         Jc, dJc = self._jacobians_from_data(True, v)
+        return FullTerms(M=M, h=h, B=self.B, Jk=Jk, dJk_v=dJk_v, contacts=names,
+                         Jc=Jc, dJc_v=dJc @ v if dJc is not None else np.zeros(0),
+                         pk=pk, axes=tuple(tuple(self.contacts[n].plane_rows) for n in names))
+
+    def _contact_block(self, names: tuple, v: np.ndarray, drift: bool):
+        """(J_k, dJ_k v, points) of the named point contacts, vectorised, from data.J / data.dJ / data.oMi
+        (after ``computeJointJacobiansTimeVariation``): for a point p on body b, J_p = mask_b (J_lin - [p]x
+        J_ang) and dJ_p/dt = mask_b (dJ_lin - [p]x dJ_ang - [p']x J_ang) with p' = J_p v, as for the loops."""
         nv = self.nv
-        return FullTerms(M=M, h=h, B=self.B, Jk=np.vstack(Jk) if Jk else np.zeros((0, nv)),
-                         dJk_v=np.concatenate(dk) if dk else np.zeros(0), contacts=tuple(names),
-                         Jc=Jc, dJc_v=dJc @ v if dJc is not None else np.zeros(0))
+        if not names:
+            return np.zeros((0, nv)), np.zeros(0), np.zeros((0, 3))
+        cs = [self.contacts[n] for n in names]
+        joints = np.array([c.joint for c in cs], dtype=int)
+        H = np.array([self.data.oMi[int(j)].homogeneous for j in joints])
+        local = np.array([c.placement.translation for c in cs])
+        P = H[:, :3, 3] + (H[:, :3, :3] @ local[:, :, None])[:, :, 0]
+        mask = self._support_mask[joints][:, None, :]
+        Jw = self.data.J
+        negsk = (P @ _SKEW).reshape(len(cs), 3, 3)
+        Jp = (Jw[:3] + negsk @ Jw[3:]) * mask
+        if drift:
+            dJ = self.data.dJ
+            negskd = ((Jp @ v) @ _SKEW).reshape(len(cs), 3, 3)
+            acc = ((dJ[:3] + negsk @ dJ[3:] + negskd @ Jw[3:]) * mask) @ v
+        else:
+            acc = np.zeros((len(cs), 3))
+        rows = [list(c.plane_rows) for c in cs]
+        if all(r == rows[0] for r in rows):
+            return Jp[:, rows[0], :].reshape(-1, nv), acc[:, rows[0]].ravel(), P
+        return (np.vstack([Jp[i, r] for i, r in enumerate(rows)]),
+                np.concatenate([acc[i, r] for i, r in enumerate(rows)]), P)
+
+    # ------------------------------------------------------------------------------- frames
+    def frame_placements(self, q: np.ndarray, frames) -> list[pin.SE3]:
+        """World placements of the frames named in ``frames`` (links, joints or fixed frames) at ``q``."""
+        fids = [self._frame_id(f) for f in frames]
+        pin.forwardKinematics(self.model, self.data, q)
+        return [pin.updateFramePlacement(self.model, self.data, i).copy() for i in fids]
+
+    def frame_jacobians(self, q: np.ndarray, frames) -> np.ndarray:
+        """Jacobians (n, 6, nv) of the frames named in ``frames`` at ``q``: linear velocity of each
+        frame's origin and angular velocity, both in world-aligned axes (``LOCAL_WORLD_ALIGNED``)."""
+        fids = [self._frame_id(f) for f in frames]
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return np.array([pin.getFrameJacobian(self.model, self.data, i, pin.LOCAL_WORLD_ALIGNED) for i in fids])
+
+    def frame_placement(self, q: np.ndarray, frame: str) -> pin.SE3:
+        """World placement of one frame (see :meth:`frame_placements`)."""
+        return self.frame_placements(q, (frame,))[0]
+
+    def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """Jacobian (6 x nv) of one frame (see :meth:`frame_jacobians`)."""
+        return self.frame_jacobians(q, (frame,))[0]
+
+    def point_force(self, q: np.ndarray, frame: str, force: np.ndarray, point: np.ndarray | None = None) -> np.ndarray:
+        """Generalized force (nv,) of a world-frame force [N] applied at ``point`` (in the frame's
+        coordinates; default: the centre of mass of the frame's body, i.e. no moment about it):
+        ``J_p^T F`` with ``J_p = J_lin + [omega] x r`` the Jacobian of that point."""
+        fid = self._frame_id(frame)
+        f = self.model.frames[fid]
+        if point is None:
+            point = f.placement.actInv(self.model.inertias[f.parentJoint].lever)
+        J = self.frame_jacobian(q, frame)
+        r = self.data.oMf[fid].rotation @ np.asarray(point, float)
+        Jp = J[:3] - skew(r) @ J[3:]
+        return Jp.T @ np.asarray(force, float)
+
+    def _frame_id(self, frame: str) -> int:
+        if not self.model.existFrame(frame):
+            from .urdf_io import _did_you_mean
+
+            names = [f.name for f in self.model.frames]
+            raise KeyError(f"robot '{self.name}' has no frame '{frame}'{_did_you_mean(frame, names)}")
+        return self.model.getFrameId(frame)
 
     def full_tau(self, tau_a: np.ndarray) -> np.ndarray:
         """Generalized force (nv,) of actuator efforts tau_a on the actuated joints."""

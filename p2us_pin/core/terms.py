@@ -11,7 +11,8 @@ the independent coordinates are the actuated ones and ``B`` is the identity.
 
     M a + h = B tau_a + J_k^T f,      J_k a + dJ_k v = 0 while the contacts hold
 
-(``h`` = Coriolis, centrifugal and gravity forces; world-frame contact rows). Units SI.
+(``h`` = Coriolis, centrifugal and gravity forces; world-frame contact rows, contact after contact,
+each with the rows of its ``axes``; ``pk`` the contact points' world positions). Units SI.
 """
 
 from __future__ import annotations
@@ -75,3 +76,15 @@ class FullTerms:
     contacts: tuple = ()
     Jc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # always-active constraint rows
     dJc_v: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: world positions (n_contacts, 3) [m] of the points of ``contacts``
+    pk: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: per contact, the world axes (0 = x, 1 = y, 2 = z) of its rows in ``Jk``; the last one is the normal
+    axes: tuple = ()
+
+    def __post_init__(self):
+        starts = np.cumsum([0] + [len(a) for a in self.axes])
+        self._rows = {n: slice(int(starts[i]), int(starts[i + 1])) for i, n in enumerate(self.contacts)}
+
+    def rows_of(self, name: str) -> slice:
+        """The rows of contact ``name`` in ``Jk`` / ``dJk_v``."""
+        return self._rows[name]

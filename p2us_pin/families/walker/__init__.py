@@ -1,8 +1,9 @@
-"""Planar biped walker family: Pinocchio models, direct-collocation gaits (IPOPT via CasADi), QP walking.
+"""Planar biped walker family: direct-collocation gaits (IPOPT via CasADi) and QP walking on the core.
 
-Registers, on import, the family and its scenario kind ``walker_walk``. Public entry points:
-:func:`optimize_gait` (gait NLP from a TOML config) and :func:`run_walk` (closed-loop walk).
-Heavy modules are imported lazily.
+Registers, on import, the family and its scenario kinds ``walker_gait`` (a gait NLP) and ``walker_walk``
+(the QP-controlled walk of a gait on the core contact plant). Public entry points:
+:func:`optimize_gait` (gait NLP from a config) and :func:`run_walk` (a walk config through the core
+pipeline). Heavy modules are imported lazily.
 """
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ registry.register_family("walker", "planar biped walker: collocation gaits and Q
 
 
 def optimize_gait(config_path, out=None) -> dict:
-    from .gait_io import optimize_gait as _f
+    """Solve the gait of a ``walker_gait`` file (path or bundled name); writes its outputs to ``out``."""
+    from .optimize import optimize_gait as _f
+
     return _f(config_path, out)
 
 

@@ -2,7 +2,7 @@
 
 Dynamics are in implicit (inverse-dynamics) form at every collocation point,
 ``rnea(q, v, a) - B u - sum_c J_c(q)^T f_c = 0``, with ``rnea`` generated from the Pinocchio model
-(:mod:`p2us_pin.walker.symbolic`), and the accelerations ``a`` as decision variables; the transcription
+(:mod:`p2us_pin.families.walker.symbolic`), and the accelerations ``a`` as decision variables; the transcription
 then links x = (q, v) and f = (v, a):
 
 * ``trapezoid``:     x_{k+1} - x_k = h/2 (f_k + f_{k+1})
@@ -27,7 +27,8 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .model import PinDynamics
+from ...core.contact_dynamics import held_acceleration, held_rows
+from ...core.robot import Robot
 from .symbolic import SymbolicModel
 
 METHODS = ("trapezoid", "hs_separated", "hs_compressed")
@@ -303,13 +304,15 @@ def control_interp(traj_d: dict, method: str):
     return fun
 
 
-def local_errors(dyn: PinDynamics, B: np.ndarray, traj: list[dict], domains: list[Domain], method: str,
+def local_errors(robot: Robot, B: np.ndarray, traj: list[dict], domains: list[Domain], method: str,
                  rtol=1e-12, atol=1e-12):
     """Max-norm error in x at the end of every segment after integrating the true constrained dynamics
+    (Pinocchio through ``robot``: its contacts' rows held, :func:`p2us_pin.core.contact_dynamics.held_acceleration`)
     from the knot at its start with the interpolated controls.  Returns per-domain arrays."""
     errs = []
     for d, td in zip(domains, traj):
         rows = [(f, r) for f, r in d.vel_rows]
+        names = tuple(dict.fromkeys(f for f, _ in rows))
         ufun = control_interp(td, method)
         mid = td["mid"]
         tk, qk, vk = td["t"][~mid], td["q"][:, ~mid], td["v"][:, ~mid]
@@ -317,7 +320,8 @@ def local_errors(dyn: PinDynamics, B: np.ndarray, traj: list[dict], domains: lis
 
         def rhs(tt, x):
             q, v = x[:nq], x[nq:]
-            a, _ = dyn.forward(q, v, B @ ufun(tt), rows)
+            terms = robot.full_terms(q, v, names)
+            a, _ = held_acceleration(terms, B @ ufun(tt), held_rows(terms, rows))
             return np.concatenate([v, a])
 
         e = []

@@ -18,30 +18,15 @@ effort term, optional ``time_weight`` * step time.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
 from .collocation import Domain, MultiDomainCollocation, local_errors
-from .model import PinDynamics, joint_index, walker_model, walker_relabel
+from .models import ACTUATED, joint_index, walker_relabel, walker_robot
 from .symbolic import SymbolicModel
 
 FRAMES = ["heel_r", "toe_r", "heel_l", "toe_l", "hat"]
-ACTUATED = ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"]
-
-
-@lru_cache(maxsize=None)
-def walker_symbolic():
-    return SymbolicModel(walker_model(), FRAMES)
-
-
-def actuation_matrix(model=None):
-    model = model or walker_model()
-    B = np.zeros((model.nv, len(ACTUATED)))
-    for j, n in enumerate(ACTUATED):
-        B[joint_index(model, n), j] = 1.0
-    return B
 
 
 @dataclass
@@ -63,15 +48,19 @@ class GaitSpec:
 
 
 class WalkerGaitProblem:
-    def __init__(self, spec: GaitSpec, opts=None):
+    def __init__(self, spec: GaitSpec, opts=None, robot=None):
         self.spec = spec
-        model = walker_model()
+        robot = robot if robot is not None else walker_robot()
+        if tuple(robot.actuated_joints) != ACTUATED:
+            raise ValueError(f"walker gait: the robot must actuate {ACTUATED}, got {robot.actuated_joints}")
+        self.robot = robot
+        model = robot.model
         self.model = model
-        sym = walker_symbolic()
-        B = actuation_matrix(model)
+        sym = SymbolicModel(model, FRAMES)
+        B = robot.B
         self.B = B
         nv = model.nv
-        ia = lambda n: joint_index(model, n)
+        ia = lambda n: joint_index(robot, n)
         qlb = model.lowerPositionLimit.copy()
         qub = model.upperPositionLimit.copy()
         qlb[1], qub[1] = 0.6, 1.1
@@ -118,7 +107,7 @@ class WalkerGaitProblem:
         self.imp = (imp_a, imp_b)
         self.v_plus = (vpa, vpb)
         # periodicity with relabel and step length
-        P = ca.DM(walker_relabel(model))
+        P = ca.DM(walker_relabel(robot))
         L = nl.var("step_length", 1, spec.L_bounds[0], spec.L_bounds[1], spec.speed * sum(spec.T_guess))
         self.L = L
         shift = ca.vertcat(L, ca.DM.zeros(nv - 1))
@@ -161,7 +150,6 @@ class WalkerGaitProblem:
         J = J / L + spec.time_weight * T_step
         self.Jexpr = J
         c.build_solver(J, opts)
-        self.dyn = PinDynamics(model)
 
     @staticmethod
     def _impact(c, q, vm, vp, rows, impulse_frames, tag):
@@ -227,14 +215,13 @@ class WalkerGaitProblem:
             elif name == "v_plus_hs":
                 w0[off:off + n] = [np.interp(Ts[0] + Ts[1], tt, V[i]) for i in range(n)]
             elif name == "v_plus_ts":
-                w0[off:off + n] = walker_relabel(self.model).T @ V[:, 0]
+                w0[off:off + n] = walker_relabel(self.robot).T @ V[:, 0]
             off += n
         return w0
 
     def _ik(self, s, L, frac, q_init=None):
         """Configuration at normalised step time s from a nominal schedule of feet and hip."""
-        model = self.model
-        dyn = PinDynamics(model)
+        robot, model = self.robot, self.model
         s1, s2 = frac[0], frac[0] + frac[1]
         heel, toe, zc = np.array([-0.05, -0.06825]), np.array([0.16, -0.06825]), 0.0
         pitch_off = 0.50
@@ -275,15 +262,18 @@ class WalkerGaitProblem:
         if q_init is None:
             q = np.zeros(model.nq)
             q[0], q[1] = hip
-            q[[joint_index(model, n) for n in ("knee_r", "knee_l")]] = 0.3
+            q[[joint_index(robot, n) for n in ("knee_r", "knee_l")]] = 0.3
         else:
             q = q_init.copy()
+        frames = list(targets)
+        kn = [joint_index(robot, n) for n in ("knee_r", "knee_l")]
         for _ in range(100):
-            dyn.kinematics(q)
+            Jall = robot.frame_jacobians(q, frames)[:, [0, 2], :]
+            pos = [M.translation[[0, 2]] for M in robot.frame_placements(q, frames)]
             e, Js = [], []
-            for fr, tgt in targets.items():
-                e.append(tgt - dyn.frame_pos(fr))
-                Js.append(dyn.frame_jac(fr))
+            for k, fr in enumerate(frames):
+                e.append(targets[fr] - pos[k])
+                Js.append(Jall[k])
             e.append(np.array([0.0 - q[2]]))
             Js.append(np.eye(model.nv)[[2]])
             e = np.concatenate(e)
@@ -291,7 +281,6 @@ class WalkerGaitProblem:
             dq = np.linalg.solve(Jm.T @ Jm + 1e-3 * np.eye(model.nv), Jm.T @ e)
             dq *= min(1.0, 0.2 / (np.abs(dq).max() + 1e-12))
             q = np.clip(q + dq, model.lowerPositionLimit, model.upperPositionLimit)
-            kn = [joint_index(model, n) for n in ("knee_r", "knee_l")]
             q[kn] = np.maximum(q[kn], 0.02)
             if np.linalg.norm(dq) < 1e-10:
                 break
@@ -308,7 +297,7 @@ class WalkerGaitProblem:
         c = self.col
         w = res["w"]
         tr = c.trajectory(w)
-        errs = local_errors(self.dyn, self.B, tr, c.domains, self.spec.method, rtol=1e-9, atol=1e-9)
+        errs = local_errors(self.robot, self.B, tr, c.domains, self.spec.method, rtol=1e-9, atol=1e-9)
         L = float(c.eval_expr(self.L, w)[0])
         T = float(c.eval_expr(self.T_step, w)[0])
         peak = np.max(np.abs(np.hstack([d["u"] for d in tr])), axis=1)
@@ -321,7 +310,7 @@ class WalkerGaitProblem:
         drift = 0.0
         for d, dom in zip(tr, c.domains):
             for fr, _ in dom.vel_rows:
-                zs = [float(self.dyn.kinematics(q) or self.dyn.frame_pos(fr)[1]) for q in d["q"].T]
+                zs = [float(self.robot.frame_placement(q, fr).translation[2]) for q in d["q"].T]
                 drift = max(drift, max(abs(x) for x in zs))
         res.update({
             "local_errors": [e.tolist() for e in errs],

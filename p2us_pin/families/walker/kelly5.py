@@ -2,36 +2,24 @@
 
 Single-support step of fixed duration T = 0.7 s and step length 0.5 m; stance ankle passive, four joint
 torques bounded by 100 N m, joint rates by 20 rad/s, no knee hyperextension; heel strike is a perfectly
-plastic impact of the swing foot computed on the floating extension of the model (``kelly5_floating_model``)
+plastic impact of the swing foot computed on the floating extension of the model (``kelly5_floating.urdf``)
 through M_e (v+ - v-) = J_e^T L, J_e v+ = 0 as NLP constraints; periodicity x(0) = relabel(x+(T)).
 Objective: integral of sum u_j^2.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-
 import casadi as ca
 import numpy as np
 
 from .collocation import Domain, MultiDomainCollocation, local_errors, warm_start
-from .model import PinDynamics, kelly5_floating_model, kelly5_model, kelly5_relabel
+from .models import kelly5_floating_robot, kelly5_relabel, kelly5_robot
 from .symbolic import SymbolicModel
 
 STEP_LENGTH = 0.5
 STEP_TIME = 0.7
 U_MAX = 100.0
 V_MAX = 20.0
-B = np.vstack([np.zeros((1, 4)), np.eye(4)])   # stance ankle passive
-
-
-@lru_cache(maxsize=None)
-def kelly5_symbolic():
-    return SymbolicModel(kelly5_model(), ["swing_foot", "torso_top"])
-
-
-@lru_cache(maxsize=None)
-def kelly5_floating_symbolic():
-    return SymbolicModel(kelly5_floating_model(), ["swing_foot"])
+B = np.vstack([np.zeros((1, 4)), np.eye(4)])   # stance ankle passive (= the actuation of kelly5.urdf)
 
 
 def initial_guess_states(n_pts_t: np.ndarray, T=STEP_TIME, L=STEP_LENGTH):
@@ -48,8 +36,11 @@ def initial_guess_states(n_pts_t: np.ndarray, T=STEP_TIME, L=STEP_LENGTH):
 class Kelly5Problem:
     def __init__(self, method: str, N: int, T=STEP_TIME, L=STEP_LENGTH, opts=None):
         self.method, self.N, self.T, self.L = method, N, T, L
-        sym = kelly5_symbolic()
-        ext = kelly5_floating_symbolic()
+        self.robot, self.floating = kelly5_robot(), kelly5_floating_robot()
+        if not np.array_equal(self.robot.B, B):
+            raise ValueError("kelly5.urdf: the actuated joints must be the knees and hips (stance ankle passive)")
+        sym = SymbolicModel(self.robot.model, ["swing_foot", "torso_top"])
+        ext = SymbolicModel(self.floating.model, ["swing_foot"])
         dom = Domain("ss", N, T)
         qlb = np.full(5, -np.pi); qub = np.full(5, np.pi)
         qub[1] = 0.0          # stance knee: no hyperextension (q2 <= 0, knee ahead of the leg line)
@@ -82,7 +73,6 @@ class Kelly5Problem:
         # objective
         self.J = c.integral(lambda p: ca.sumsqr(p.u))
         c.build_solver(self.J, opts)
-        self.dyn = PinDynamics(kelly5_model())
 
     def default_guess(self):
         nl = self.col.nlp
@@ -111,7 +101,7 @@ class Kelly5Problem:
 
     def analyse(self, res):
         tr = self.col.trajectory(res["w"])
-        errs = local_errors(self.dyn, B, tr, self.col.domains, self.method)
+        errs = local_errors(self.robot, B, tr, self.col.domains, self.method)
         res["local_errors"] = errs[0]
         res["max_local_error"] = float(errs[0].max())
         res["impulse"] = self.col.eval_expr(self.impulse, res["w"]).tolist()

@@ -1,68 +1,64 @@
-"""Scenario kinds of the walker family: ``walker_walk`` (the QP-controlled walk of a planned gait).
+"""Scenario kinds of the walker family: ``walker_gait`` (a gait NLP) and ``walker_walk`` (the
+QP-controlled walk of a planned gait on the core contact plant).
 
-The file model is a pydantic model on the core's config base (unknown keys get the shared
-did-you-mean errors); the run is :func:`p2us_pin.families.walker.walk.run_walk`.
+File models: :mod:`p2us_pin.families.walker.config`. Each kind prepares its run specs (picklable, the
+gait trajectory embedded as lists), runs a spec in a pure function of it (building its own robots), and
+writes the results folder.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
-
-from pydantic import Field
 
 from ...core import registry
-from ...core.config.base import Strict, resolve_path
-from ...core.config.sections import ScenarioFile, ScenarioSection
+from ...core.config.base import resolve_path
 from ...core.kinds import Prepared, ScenarioKind
 from ...core.pipeline import RunSpec
-from ...core.results import Results
+from ...core.results import Results, jsonable
+from .config import GaitFile, WalkFile, check_gait
 
 
-class WalkScenario(ScenarioSection):
-    kind: Literal["walker_walk"] = "walker_walk"
+class WalkerGaitKind(ScenarioKind):
+    name = "walker_gait"
+    family = "walker"
+    description = "direct-collocation gait of a planar biped (Kelly's benchmark or walker.urdf), IPOPT"
+    config_model = GaitFile
 
+    def check(self, cfg) -> None:
+        check_gait(cfg)
 
-class WalkSection(Strict):
-    gait_config: str = Field(default="walker_gait", description="gait config solved first (path or bundled name)")
-    trajectory: str = Field(default="", description="an existing trajectory.npz of optimize-gait ('' = solve)")
-    steps: int = Field(default=20, ge=1, le=1000)
-    mu: float = Field(default=0.6, ge=0.05, le=2.0)
-    dt: float = Field(default=1e-3, ge=1e-5, le=1e-2)
+    def prepare(self, cfg, progress: bool = False) -> Prepared:
+        return Prepared([RunSpec(self.name, "gait", cfg.to_dict(), {}, self.plugins(cfg), 0)])
 
+    def run(self, spec: RunSpec, progress: bool = False) -> dict:
+        from .optimize import solve_gait
 
-class ControlSection(Strict):
-    kp: float = Field(default=400.0, ge=0.0)
-    kd: float = Field(default=40.0, ge=0.0)
-    w_pitch: float = Field(default=10.0, ge=0.0)
+        cfg = check_gait(GaitFile.model_validate(spec.config))
+        summary, tr, w = solve_gait(cfg)
+        failure = None if summary["success"] else f"the gait NLP did not converge: {summary['status']}"
+        return {"label": spec.label, "metrics": summary, "log": {"trajectory": tr, "w": w}, "failure": failure}
 
+    def finish(self, cfg, prepared, records) -> Results:
+        rec = records[0]
+        metrics = dict(rec["metrics"])
+        metrics["runs"] = {"gait": {"failure": rec["failure"], "wall_s": rec.get("wall_s")}}
+        return Results(config=cfg.to_dict(), metrics=metrics, logs={}, extras={"gait": rec["log"]})
 
-class PushSection(Strict):
-    after_steps: int = Field(default=5, ge=1)
-    duration_s: float = Field(default=0.1, ge=1e-3, le=1.0)
-    max_impulse_Ns: float = Field(default=0.0, ge=0.0)
-    bisection_iters: int = Field(default=5, ge=0, le=20)
+    def write(self, results, cfg, out: Path, progress: bool = False) -> Path:
+        from ...core.outputs import write_config
+        from .optimize import write_gait_outputs
 
-
-class WalkOutputs(Strict):
-    dir: str = "results"
-    plots: bool = True
-    scene: bool = True
-    scene_fps: int = Field(default=25, ge=5, le=25)
-
-
-class WalkFile(ScenarioFile):
-    scenario: WalkScenario
-    walk: WalkSection = Field(default_factory=WalkSection)
-    control: ControlSection = Field(default_factory=ControlSection)
-    push: PushSection = Field(default_factory=PushSection)
-    outputs: WalkOutputs = Field(default_factory=WalkOutputs)
+        g = results.extras["gait"]
+        summary = {k: v for k, v in results.metrics.items() if k not in ("runs", "wall_s")}
+        write_gait_outputs(out, cfg, summary, g["trajectory"], g["w"])
+        write_config(Path(out), cfg)
+        return Path(out)
 
 
 class WalkerWalkKind(ScenarioKind):
     name = "walker_walk"
     family = "walker"
-    description = "QP-controlled walk of an optimised gait on the contact plant"
+    description = "QP-controlled walk of an optimised gait on the core contact plant"
     config_model = WalkFile
 
     def resolve(self, cfg, base):
@@ -80,29 +76,39 @@ class WalkerWalkKind(ScenarioKind):
         return cfg
 
     def prepare(self, cfg, progress: bool = False) -> Prepared:
-        return Prepared([RunSpec(self.name, "walk", cfg.to_dict(), {}, self.plugins(cfg), 0)])
+        from . import walk_run
+        from .trajectory_io import trajectory_to_lists
+
+        tr, gait_files = walk_run.gait_trajectory(cfg)
+        run = {"trajectory": trajectory_to_lists(tr)}
+        return Prepared([RunSpec(self.name, "walk", cfg.to_dict(), run, self.plugins(cfg), 0)],
+                        {"gait_files": gait_files})
 
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
-        from .walk import walk_from_config
+        from . import walk_run
+        from .trajectory_io import trajectory_from_lists
 
         cfg = WalkFile.model_validate(spec.config)
-        metrics, log = walk_from_config(cfg)
-        return {"label": spec.label, "metrics": metrics, "log": log, "failure": None}
+        metrics, log = walk_run.walk_from_config(cfg, trajectory_from_lists(spec.run["trajectory"]))
+        return {"label": spec.label, "metrics": metrics, "log": log, "failure": metrics.get("failure")}
 
     def finish(self, cfg, prepared, records) -> Results:
         rec = records[0]
-        return Results(config=cfg.to_dict(), metrics=rec["metrics"], logs={}, table="",
-                       extras={"walk_log": rec["log"]})
+        metrics = dict(rec["metrics"])
+        metrics["runs"] = {"walk": {"failure": rec["failure"], "wall_s": rec.get("wall_s")}}
+        return Results(config=cfg.to_dict(), metrics=jsonable(metrics), logs={}, table="",
+                       extras={"walk_log": rec["log"], "gait_files": prepared.context.get("gait_files", {})})
 
     def write(self, results, cfg, out: Path, progress: bool = False) -> Path:
         from ...core.outputs import write_config
-        from .walk import write_walk_outputs
+        from .walk_run import write_walk_outputs
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         write_config(out, cfg)
-        write_walk_outputs(out, cfg, results.metrics, results.extras.get("walk_log"))
+        write_walk_outputs(out, cfg, results.metrics, results.extras.get("walk_log"), results.extras.get("gait_files"))
         return out
 
 
+registry.register_kind(WalkerGaitKind())
 registry.register_kind(WalkerWalkKind())

@@ -1,0 +1,103 @@
+"""Meshcat scenes (``scene.html``) of the optimised gait and of the closed-loop walk, from the URDF visuals.
+
+Through :func:`p2us_pin.core.scene.scene_html`: the robot's motion, the hip trace, a flat ground under
+it and a side view of the sagittal plane.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ...core.errors import ConfigError
+from .models import walker_relabel
+
+#: joint whose origin is the hip centre (walker: the HAT origin; kelly5: the stance hip)
+HIP_JOINT = {"walker": "base_pitch", "kelly5": "stance_hip"}
+
+
+class MotionLog:
+    """Minimal log for :func:`p2us_pin.core.scene.scene_html`: times ``t`` (n,) [s], full configurations
+    ``q`` (n, nq) of the robot's Pinocchio model, hip-centre trace ``x`` (n, 3) [m]."""
+
+    def __init__(self, t, q, x):
+        self.t, self.q, self.x = np.asarray(t, float), np.asarray(q, float), np.asarray(x, float)
+
+
+def hip_trace(robot, q: np.ndarray, model: str) -> np.ndarray:
+    """World positions (n, 3) of the hip centre for configurations q (n, nq), by forward kinematics."""
+    return np.array([robot.frame_placement(qq, HIP_JOINT[model]).translation for qq in q]).reshape(-1, 3)
+
+
+def gait_motion(tr, model: str, steps: int = 1):
+    """Knot times (n,) and configurations (n, nq) of ``steps`` consecutive steps of the optimised gait.
+
+    One step is the right-stance plan (knots and Hermite-Simpson midpoints, sorted in time).  Step k of a
+    walker gait is the plan relabelled k times (legs swapped, ``walker_relabel``) and shifted forward by
+    k L, L = x(T) - x(0) the planned step length, and delayed by k T; periodicity of the NLP makes the
+    pieces join.  Kelly's chain is rooted at the stance foot, so it has one step only.
+    """
+    t = np.concatenate([d["t"] for d in tr])
+    q = np.hstack([d["q"] for d in tr]).T
+    o = np.argsort(t, kind="stable")
+    t, q = t[o] - t[o][0], q[o]
+    if model != "walker" or steps == 1:
+        return t, q
+    from ...core.loading import load_robot
+
+    P = walker_relabel(load_robot("walker"))
+    T, L = float(t[-1]), float(q[-1, 0] - q[0, 0])
+    ts, qs = [], []
+    for k in range(steps):
+        qk = q @ P.T if k % 2 else q.copy()
+        qk[:, 0] += k * L
+        ts.append(t + k * T)
+        qs.append(qk)
+    return np.concatenate(ts), np.vstack(qs)
+
+
+def ground_extra(x: np.ndarray, margin: float = 1.0) -> dict:
+    """Flat ground (top face z = 0) under a trace x (n, 3), ``margin`` metres beyond it in x."""
+    lo, hi = float(np.min(x[:, 0])) - margin, float(np.max(x[:, 0])) + margin
+    return {"center": [0.5 * (lo + hi), 0.0, 0.0], "size": [hi - lo, 1.2]}
+
+
+def side_view(x: np.ndarray) -> dict:
+    """Camera looking at the sagittal plane from the robot's right (-y), slightly from the front and above,
+    centred on the hip trace x (n, 3) and far enough back (2.9 m, or 0.75 times the trace length) to
+    show all of it."""
+    x0, x1 = float(np.min(x[:, 0])), float(np.max(x[:, 0]))
+    xc, zc = 0.5 * (x0 + x1), 0.5 * float(x[0, 2])
+    d = max(2.9, 0.75 * (x1 - x0))
+    return {"target": [xc, 0.0, zc], "position": [xc + 0.2 * d, -d, zc + 0.2 * d]}
+
+
+def write_motion_scene(path: Path, model: str, t, q, fps: int = 25, label: str = "gait") -> int:
+    """scene.html of a motion of ``urdf/<model>.urdf`` (its URDF visuals) via :func:`p2us_pin.core.scene.scene_html`,
+    with the hip trace and the ground; returns the size in bytes."""
+    from ...core.loading import load_robot
+    from ...core.scene import scene_html
+
+    robot = load_robot(model)
+    q = np.asarray(q, float)
+    if q.shape[1] != robot.model.nq:
+        raise ConfigError(f"scene: configurations have {q.shape[1]} coordinates, {model}.urdf has {robot.model.nq}")
+    x = hip_trace(robot, q, model)
+    html = scene_html(robot, {label: MotionLog(t, q, x)}, {"ground": ground_extra(x), "view": side_view(x)}, fps=fps)
+    Path(path).write_text(html)
+    return len(html.encode())
+
+
+def write_gait_scene(path: Path, tr, model: str, steps: int = 1, fps: int = 25) -> int:
+    """scene.html of ``steps`` repeated steps of the optimised gait (see :func:`gait_motion`)."""
+    t, q = gait_motion(tr, model, steps)
+    return write_motion_scene(path, model, t, q, fps, label="gait")
+
+
+def write_walk_scene(path: Path, log, fps: int = 25) -> int:
+    """scene.html of the recorded closed-loop walk (the walk's log: (t, q, tau, forces) every 5 ticks
+    and the final state), sampled at ``fps``; non-finite states (a fall) are dropped."""
+    t = np.array([e[0] for e in log])
+    q = np.array([e[1] for e in log])
+    ok = np.all(np.isfinite(q), axis=1)
+    return write_motion_scene(path, "walker", t[ok], q[ok], fps, label="walk")
