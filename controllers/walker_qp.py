@@ -12,9 +12,17 @@ Decision variables z = [a (nv), f (the rows of the contacts in K, world axes)].
 * inequalities: friction pyramid |f_t| <= mu f_n per contact (hence f_n >= 0)
                (:func:`p2us_pin.controllers.friction.friction_pyramid`), torque limits on
                tau = M_a a + h_a - J_K,a^T f
-* cost:        sum_i w_i (a_i - a_des,i)^2 + w_force |f - f_ref|^2 + reg |z|^2,
+* cost:        sum_i w_i (a_i - a_des,i)^2 + w_force |f - f_ref|^2 + reg |z|^2
+               + w_task |J_r a + dJ_r v - a_r,des|^2,
                a_des = a_ref + kp (q_ref - q) + kd (v_ref - v)   (every coordinate; weights w: 1 on
-               the actuated joints, ``w_base`` on the unactuated base coordinates)
+               the actuated joints, ``w_base`` on the unactuated base coordinates); the task term (with
+               ``w_task`` > 0 and a :class:`PointTask` in the reference) is the Cartesian acceleration of
+               one contact point relative to another (the swing heel relative to the stance foot),
+               J_r = J_point - J_base, a_r,des = a_r + kp_task (p_r - p) + kd_task (v_r - J_r v)
+
+The contacts in touch come from the measured state's ``in_touch`` (a contact sensor) when it has one,
+else from the controller's own kinematics (:meth:`WalkerQP.detect`: a point lower than
+``touch_height`` above the ground and slower than ``touch_speed``).
 
 Held rows: a body touching at one point holds that point's rows; a rigid planar body touching at two
 points (a flat foot, heel and toe) has three degrees of freedom, so it holds the first point's rows and
@@ -50,15 +58,29 @@ class QPFailed(RuntimeError):
 
 
 @dataclass
+class PointTask:
+    """A Cartesian task: contact point ``point`` relative to contact point ``base`` (world axes of their
+    rows), planned relative position ``p`` [m], velocity ``v`` [m/s] and acceleration ``a`` [m/s^2]."""
+
+    point: str
+    base: str
+    p: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+@dataclass
 class ContactReference:
     """What :class:`WalkerQP` tracks at one tick: full-coordinate ``q``, ``v``, ``a`` (nv,), the planned
-    contacts ``contacts`` (names) and their planned forces ``f`` (name -> rows) [N]."""
+    contacts ``contacts`` (names), their planned forces ``f`` (name -> rows) [N] and an optional
+    :class:`PointTask` (the swing foot relative to the stance foot)."""
 
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
     contacts: tuple = ()
     f: dict = field(default_factory=dict)
+    task: PointTask | None = None
 
 
 @register
@@ -70,7 +92,8 @@ class WalkerQP(Controller):
     name = "walker_qp"
     consumes = "full"
     commands = "effort"
-    GAINS = {"kp": 400.0, "kd": 40.0, "mu": 0.54, "kd_hold": 20.0, "w_force": 1e-5, "reg": 1e-6}
+    GAINS = {"kp": 400.0, "kd": 40.0, "mu": 0.54, "kd_hold": 20.0, "w_force": 1e-5, "reg": 1e-6,
+             "touch_height": 0.004, "touch_speed": 0.15, "w_task": 0.0, "kp_task": 400.0, "kd_task": 40.0}
 
     def __init__(self, gains: dict | None = None, na: int = 6, *, tau_max=None, w_base=None, bodies=None,
                  eps: float = 1e-6, max_iter: int = 200):
@@ -102,6 +125,18 @@ class WalkerQP(Controller):
         k = tuple(c for c in ref.contacts if c in in_touch)
         return k or tuple(ref.contacts)
 
+    def detect(self, terms, v) -> tuple:
+        """Contacts in touch by the controller's own kinematics: height above the ground below
+        ``touch_height`` [m] and point speed below ``touch_speed`` [m/s] (from ``terms.pk``, ``terms.Jk v``)."""
+        g = self.gains
+        speed = terms.Jk @ v
+        out = []
+        for i, c in enumerate(terms.contacts):
+            sl = terms.rows_of(c)
+            if terms.pk[i, 2] < g["touch_height"] and np.linalg.norm(speed[sl]) < g["touch_speed"]:
+                out.append(c)
+        return tuple(out)
+
     def held(self, contacts: tuple, terms) -> list[tuple[str, tuple[int, ...]]]:
         """(contact, local row indices) held at zero acceleration, body after body in the order of
         ``bodies`` (see the module docstring)."""
@@ -120,8 +155,22 @@ class WalkerQP(Controller):
         g = self.gains
         q, v = np.asarray(state.q, float), np.asarray(state.v, float)
         a_des = ref.a + g["kp"] * (ref.q - q) + g["kd"] * (ref.v - v)
-        K = self.contact_set(ref, getattr(state, "in_touch", ref.contacts))
-        return self.solve(terms, v, a_des, K, ref.f)
+        sensed = getattr(state, "in_touch", None)
+        K = self.contact_set(ref, self.detect(terms, v) if sensed is None else sensed)
+        return self.solve(terms, v, a_des, K, ref.f, ref.task)
+
+    def _task_cost(self, terms, v, task: PointTask):
+        """(H_a, g_a): w |J_r a + dJ_r v - a_r,des|^2 of the point task, a_r,des = a + kp (p - p_r) + kd (v - v_r)."""
+        g = self.gains
+        sp, sb = terms.rows_of(task.point), terms.rows_of(task.base)
+        ax = list(terms.axes[terms.contacts.index(task.point)])
+        ip, ib = terms.contacts.index(task.point), terms.contacts.index(task.base)
+        Jr = terms.Jk[sp] - terms.Jk[sb]
+        dr = terms.dJk_v[sp] - terms.dJk_v[sb]
+        p_r = terms.pk[ip, ax] - terms.pk[ib, ax]
+        a_des = task.a + g["kp_task"] * (task.p - p_r) + g["kd_task"] * (task.v - Jr @ v)
+        w = g["w_task"]
+        return w * Jr.T @ Jr, -w * Jr.T @ (a_des - dr)
 
     # ------------------------------------------------------------------------------------------
     def _weights(self, terms):
@@ -174,7 +223,7 @@ class WalkerQP(Controller):
             self._qps[key] = m
         return m
 
-    def solve(self, terms, v, a_des, contacts, f_ref=None):
+    def solve(self, terms, v, a_des, contacts, f_ref=None, task: PointTask | None = None):
         """One QP for the contact set ``contacts``; returns the torques (na,) and fills :attr:`last`."""
         t0 = time.perf_counter()
         M, h = terms.M, terms.h
@@ -203,13 +252,23 @@ class WalkerQP(Controller):
         fr = np.concatenate([f_ref[c] if c in f_ref else np.zeros(d) for c, d in zip(contacts, dims)]) \
             if (f_ref and dims) else np.zeros(nf)
         gv[nv:] = -self.gains["w_force"] * fr
+        H, H_changed = m["H"], False
+        if task is not None and self.gains["w_task"] > 0:
+            Ht, gt = self._task_cost(terms, v, task)
+            H = H.copy()
+            H[:nv, :nv] += Ht
+            gv[:nv] += gt
+            H_changed = True
+        elif m.get("H_task"):
+            H_changed = True                  # back to the constant H of the mode
+        m["H_task"] = H_changed and task is not None
         qp = m["qp"]
         if not m["init"]:
-            qp.init(m["H"], gv, A, b, C, lo, up)
+            qp.init(H, gv, A, b, C, lo, up)
             m["init"] = True
         else:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            qp.update(None, gv, A, b, C, lo, up)
+            qp.update(H if H_changed else None, gv, A, b, C, lo, up)
         qp.solve()
         retried = False
         if qp.results.info.status != SOLVED:
@@ -219,7 +278,7 @@ class WalkerQP(Controller):
             cold.settings.max_iter = 10 * self.max_iter
             cold.settings.verbose = False
             cold.settings.compute_timings = True
-            cold.init(m["H"], gv, A, b, C, lo, up)
+            cold.init(H, gv, A, b, C, lo, up)
             cold.solve()
             if cold.results.info.status != SOLVED:
                 raise QPFailed(f"controller '{self.name}': QP status {cold.results.info.status.name} "

@@ -117,6 +117,8 @@ class MultiDomainCollocation:
         self.nlp = NLPBuilder()
         self.points: list[Point] = []
         self.knots: list[list[Point]] = []     # per domain
+        self.mids: list[list[Point]] = []      # per domain: Hermite-Simpson midpoints (none for trapezoid)
+        self.anchors: list[dict] = []          # per domain: the held rows' anchors {(frame, row): value}
         self.T: list[object] = []
         self._jac = {}
 
@@ -182,6 +184,7 @@ class MultiDomainCollocation:
         ``anchors`` = {(frame, 'x'|'z'): SX or float} targets of the held contact rows."""
         d = self.domains[di]
         self._anchors = dict(anchors or {})
+        self.anchors.append(self._anchors)
         nl = self.nlp
         if isinstance(d.T, (tuple, list)):
             T = nl.var(f"T_{d.name}", 1, d.T[0], d.T[1], d.T0 if d.T0 is not None else 0.5 * (d.T[0] + d.T[1]))
@@ -191,7 +194,7 @@ class MultiDomainCollocation:
         N = d.N
         h = T / N
         hs = self.method != "trapezoid"
-        knots = []
+        knots, mids = [], []
         for k in range(N + 1):
             if k == 0 and x_start is not None:
                 q, v = x_start
@@ -224,9 +227,11 @@ class MultiDomainCollocation:
                     if idx:
                         nl.ineq(ca.vertcat(*[x[i] for i in idx]), lb[idx], ub[idx])
             pm = self._new_point(di, k, True, t0 + (k + 0.5) * h, qm, vm, 4 * h / 6)
+            mids.append(pm)
             nl.eq(p1.q - p0.q - h / 6 * (p0.v + 4 * pm.v + p1.v))
             nl.eq(p1.v - p0.v - h / 6 * (p0.a + 4 * pm.a + p1.a))
         self.knots.append(knots)
+        self.mids.append(mids)
         return knots, t0 + T
 
     def integral(self, fn):

@@ -33,6 +33,7 @@ FRAMES = ["heel_r", "toe_r", "heel_l", "toe_l", "hat"]
 class GaitSpec:
     speed: float = 1.25                 # m/s
     mu: float = 0.6                     # friction coefficient
+    friction_margin: float = 1.0        # plan with friction_margin * mu (forces and impulses)
     clearance: float = 0.02             # m, swing foot mid-swing clearance
     pitch_max_deg: float = 10.0         # HAT pitch bound
     N: tuple = (12, 8, 6)               # segments per domain flat / toe / double
@@ -77,7 +78,7 @@ class WalkerGaitProblem:
                    (("toe_r", ("x", "z")), ("heel_l", ("x", "z"))), spec.T_guess[2]),
         ]
         c = MultiDomainCollocation(sym, B, doms, spec.method, (qlb, qub), (-vlim, vlim), (-ulim, ulim),
-                                   mu=spec.mu, baumgarte=spec.baumgarte)
+                                   mu=spec.mu * spec.friction_margin, baumgarte=spec.baumgarte)
         self.col = c
         nl = c.nlp
         mu = spec.mu
@@ -116,15 +117,20 @@ class WalkerGaitProblem:
         T_step = t3
         self.T_step = T_step
         nl.eq(L - spec.speed * T_step)
-        # path constraints: clearance, non-penetration of lifted points
-        for i, p in enumerate(k1):
+        # path constraints at every knot and Hermite-Simpson midpoint (s = knot index, k + 1/2 at a
+        # midpoint): swing clearance from a third of the flat phase to two thirds of the toe phase,
+        # non-penetration of every lifted point
+        m1, m2, m3 = c.mids
+        pts1 = [(i, p) for i, p in enumerate(k1)] + [(k + 0.5, p) for k, p in enumerate(m1)]
+        pts2 = [(i, p) for i, p in enumerate(k2)] + [(k + 0.5, p) for k, p in enumerate(m2)]
+        for s, p in pts1:
             for fr in ("heel_l", "toe_l"):
-                nl.ineq(z(fr, p.q), lb=spec.clearance if i >= N1 // 3 else 0.0)
-        for i, p in enumerate(k2):
+                nl.ineq(z(fr, p.q), lb=spec.clearance if s >= N1 // 3 else 0.0)
+        for s, p in pts2:
             for fr in ("heel_l", "toe_l"):
-                nl.ineq(z(fr, p.q), lb=spec.clearance if (i <= (2 * N2) // 3 and fr == "toe_l") else 0.0)
+                nl.ineq(z(fr, p.q), lb=spec.clearance if (s <= (2 * N2) // 3 and fr == "toe_l") else 0.0)
             nl.ineq(z("heel_r", p.q), lb=0.0)
-        for p in k3:
+        for p in list(k3) + list(m3):
             nl.ineq(z("toe_l", p.q), lb=0.0)
             nl.ineq(z("heel_r", p.q), lb=0.0)
         # stance foot anchored: heel_r at x = 0 at the start (removes the x translation freedom)
@@ -301,17 +307,21 @@ class WalkerGaitProblem:
         L = float(c.eval_expr(self.L, w)[0])
         T = float(c.eval_expr(self.T_step, w)[0])
         peak = np.max(np.abs(np.hstack([d["u"] for d in tr])), axis=1)
-        margin = np.inf
-        fz_min = np.inf
+        margin, use, fz_min = np.inf, 0.0, np.inf
         for d in tr:
             for fr, f in d["f"].items():
                 margin = min(margin, float(np.min(self.spec.mu * f[1] - np.abs(f[0]))))
+                use = max(use, float(np.max(np.abs(f[0]) / np.maximum(self.spec.mu * f[1], 1e-12))))
                 fz_min = min(fz_min, float(f[1].min()))
-        drift = 0.0
-        for d, dom in zip(tr, c.domains):
-            for fr, _ in dom.vel_rows:
-                zs = [float(self.robot.frame_placement(q, fr).translation[2]) for q in d["q"].T]
-                drift = max(drift, max(abs(x) for x in zs))
+        # drift of the held contact rows from their anchors (x and z), at knots and midpoints
+        drift = {"x": 0.0, "z": 0.0}
+        for d, dom, anchors in zip(tr, c.domains, c.anchors):
+            for fr, rows in dom.vel_rows:
+                P = np.array([self.robot.frame_placement(q, fr).translation for q in d["q"].T])
+                for r in rows:
+                    a = anchors.get((fr, r), 0.0)
+                    a = float(c.eval_expr(ca.SX(a), w)[0]) if isinstance(a, ca.SX) else float(a)
+                    drift[r] = max(drift[r], float(np.max(np.abs(P[:, {"x": 0, "z": 2}[r]] - a))))
         res.update({
             "local_errors": [e.tolist() for e in errs],
             "max_local_error": float(max(e.max() for e in errs)),
@@ -319,8 +329,9 @@ class WalkerGaitProblem:
             "step_length_m": L, "step_time_s": T, "speed_mps": L / T,
             "domain_durations_s": [float(c.eval_expr(ca.SX(Td), w)[0]) for Td in c.T],
             "peak_torques_Nm": dict(zip(ACTUATED, peak.round(3).tolist())),
-            "friction_cone_margin_N": margin, "min_normal_force_N": fz_min,
-            "contact_height_drift_m": drift,
+            "friction_cone_margin_N": margin, "friction_use_max": use, "min_normal_force_N": fz_min,
+            "contact_height_drift_m": drift["z"], "contact_drift_m": drift,
+            "friction_margin": self.spec.friction_margin,
             "impulses_Ns": {tag: {fr: c.eval_expr(lam, w).tolist() for fr, lam in imp.items()}
                             for tag, imp in zip(("heel_strike", "toe_strike"), self.imp)},
         })

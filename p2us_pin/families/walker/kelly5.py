@@ -3,7 +3,9 @@
 Single-support step of fixed duration T = 0.7 s and step length 0.5 m; stance ankle passive, four joint
 torques bounded by 100 N m, joint rates by 20 rad/s, no knee hyperextension; heel strike is a perfectly
 plastic impact of the swing foot computed on the floating extension of the model (``kelly5_floating.urdf``)
-through M_e (v+ - v-) = J_e^T L, J_e v+ = 0 as NLP constraints; periodicity x(0) = relabel(x+(T)).
+through M_e (v+ - v-) = J_e^T L, J_e v+ = 0 as NLP constraints, with a positive normal impulse L_z >= 0
+and lift-off of the old stance foot (its vertical velocity after the impact >= 0) constrained;
+periodicity x(0) = relabel(x+(T)).
 Objective: integral of sum u_j^2.
 """
 from __future__ import annotations
@@ -65,6 +67,10 @@ class Kelly5Problem:
         Je = ext.frame("swing_foot", "jac")(qe)[[0, 2], :]
         nl.eq(ca.mtimes(Me, ve_p - ve_m) - ca.mtimes(Je.T, Lam))
         nl.eq(ca.mtimes(Je, ve_p))
+        # the ground pushes on the landing foot (positive normal impulse) and the old stance foot lifts
+        # off (non-negative vertical velocity after the impact): constraints, not after-the-fact checks
+        nl.ineq(Lam[1], lb=0.0)
+        nl.ineq(ve_p[1], lb=0.0)
         self.v_plus, self.impulse = ve_p, Lam
         # periodicity with the relabel
         R = ca.DM(kelly5_relabel())

@@ -15,7 +15,7 @@ from ...core.config.base import resolve_path
 from ...core.kinds import Prepared, ScenarioKind
 from ...core.pipeline import RunSpec
 from ...core.results import Results, jsonable
-from .config import GaitFile, WalkFile, check_gait
+from .config import GaitFile, WalkFile, check_gait, check_walk_file, study_phases
 
 
 class WalkerGaitKind(ScenarioKind):
@@ -75,27 +75,54 @@ class WalkerWalkKind(ScenarioKind):
             cfg.walk.gait_config = resolve_path(g, base, "walk.gait_config")
         return cfg
 
+    def check(self, cfg) -> None:
+        check_walk_file(cfg)
+
     def prepare(self, cfg, progress: bool = False) -> Prepared:
+        """Spec 0: the walk of the file; with a ``[study]``, one spec per push bisection (phase x
+        direction) or per variant. The gait is solved (or read) once, here, and embedded in every spec."""
         from . import walk_run
         from .trajectory_io import trajectory_to_lists
 
         tr, gait_files = walk_run.gait_trajectory(cfg)
-        run = {"trajectory": trajectory_to_lists(tr)}
-        return Prepared([RunSpec(self.name, "walk", cfg.to_dict(), run, self.plugins(cfg), 0)],
-                        {"gait_files": gait_files})
+        trl = trajectory_to_lists(tr)
+        conf, plugins = cfg.to_dict(), self.plugins(cfg)
+        specs = [RunSpec(self.name, "walk", conf, {"trajectory": trl}, plugins, 0)]
+        st = cfg.study
+        if st is not None and st.kind == "push":
+            for ph in study_phases(st):
+                for d in st.directions:
+                    specs.append(RunSpec(self.name, f"push {d} at phase {ph:.3f}", conf,
+                                         {"trajectory": trl, "push": {"phase": ph, "direction": d}}, plugins,
+                                         len(specs)))
+        elif st is not None:
+            for i, var in enumerate(st.variants):
+                specs.append(RunSpec(self.name, f"variant {var.label}", conf, {"trajectory": trl, "variant": i},
+                                     plugins, len(specs)))
+        return Prepared(specs, {"gait_files": gait_files})
 
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
         from . import walk_run
         from .trajectory_io import trajectory_from_lists
 
         cfg = WalkFile.model_validate(spec.config)
-        metrics, log = walk_run.walk_from_config(cfg, trajectory_from_lists(spec.run["trajectory"]))
+        tr = trajectory_from_lists(spec.run["trajectory"])
+        if "push" in spec.run or "variant" in spec.run:
+            row = walk_run.study_run(cfg, tr, spec.run)
+            return {"label": spec.label, "metrics": row, "log": None, "failure": None}
+        metrics, log = walk_run.walk_from_config(cfg, tr)
         return {"label": spec.label, "metrics": metrics, "log": log, "failure": metrics.get("failure")}
 
     def finish(self, cfg, prepared, records) -> Results:
         rec = records[0]
         metrics = dict(rec["metrics"])
-        metrics["runs"] = {"walk": {"failure": rec["failure"], "wall_s": rec.get("wall_s")}}
+        metrics["runs"] = {r["label"]: {"failure": r["failure"], "wall_s": r.get("wall_s"), "key": r.get("key")}
+                           for r in records}
+        if cfg.study is not None:
+            rows = [r["metrics"] for r in records[1:]]
+            if cfg.study.kind == "variants":   # the file's own walk is the reference row
+                rows = [{"label": "as configured (reference)", "set": {}, **rec["metrics"]}] + rows
+            metrics["study"] = {"kind": cfg.study.kind, "rows": rows}
         return Results(config=cfg.to_dict(), metrics=jsonable(metrics), logs={}, table="",
                        extras={"walk_log": rec["log"], "gait_files": prepared.context.get("gait_files", {})})
 

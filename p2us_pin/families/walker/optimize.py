@@ -43,7 +43,7 @@ def walker_spec(cfg: GaitFile, segments=None):
     from .gait import GaitSpec
 
     g, c = cfg.gait, cfg.collocation
-    return GaitSpec(speed=g.speed, mu=g.mu, clearance=g.clearance, pitch_max_deg=g.hat_pitch_max_deg,
+    return GaitSpec(speed=g.speed, mu=g.mu, friction_margin=g.friction_margin, clearance=g.clearance, pitch_max_deg=g.hat_pitch_max_deg,
                     N=tuple(segments or c.segments), T_bounds=tuple(tuple(p) for p in c.duration_bounds),
                     T_guess=tuple(c.duration_guess), L_bounds=tuple(g.step_length_bounds[0]), objective=g.objective,
                     time_weight=g.time_weight, accel_weight=g.accel_weight, baumgarte=c.baumgarte,
@@ -112,8 +112,8 @@ def _solve_walker(cfg):
     summary.update({"model": "walker", "success": res["success"], "total_wall_s": total_wall, "build_s": build_s,
                     "total_iterations": total_it, "multistart": s.multistart})
     for k in ("max_local_error_per_domain", "step_length_m", "step_time_s", "speed_mps",
-              "domain_durations_s", "peak_torques_Nm", "friction_cone_margin_N", "min_normal_force_N",
-              "contact_height_drift_m", "impulses_Ns"):
+              "domain_durations_s", "peak_torques_Nm", "friction_cone_margin_N", "friction_use_max",
+              "friction_margin", "min_normal_force_N", "contact_height_drift_m", "contact_drift_m", "impulses_Ns"):
         summary[k] = res[k]
     summary["domains"] = [d.name for d in prob.col.domains]
     return jsonable(summary), tr, res["w"]

@@ -98,3 +98,25 @@ def plot_walk(out: Path, log, mu: float) -> None:
     ax[3].axhline(0, color="k", lw=.5); ax[3].axhline(0.21, color="k", lw=.5)
     ax[3].set_ylabel("COP [m]"); ax[3].set_xlabel("t [s]"); ax[3].legend(fontsize=6)
     fig.tight_layout(); fig.savefig(out / "walk.png", dpi=110); plt.close(fig)
+
+
+def plot_push_study(path: Path, study: dict) -> None:
+    """``push_study.png``: the recovered impulse per gait phase, forward above the axis, backward below
+    (open markers: lower bounds, the search limit was recovered)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for d, sign, colour in (("forward", 1, "tab:blue"), ("backward", -1, "tab:red")):
+        rows = sorted((r for r in study["rows"] if r["direction"] == d), key=lambda r: r["phase"])
+        if not rows:
+            continue
+        ph = [r["phase"] for r in rows]
+        val = [sign * r["max_recovered_Ns"] for r in rows]
+        ax.plot(ph, val, "-o", color=colour, label=f"{d} push")
+        lb = [(p, v) for p, v, r in zip(ph, val, rows) if r["lower_bound"]]
+        if lb:
+            ax.plot(*zip(*lb), "o", mfc="white", color=colour, label=f"{d}: search limit reached")
+    ax.axhline(0, color="k", lw=.5)
+    ax.set_xlabel("gait phase at the push (fraction of the step after the heel strike)")
+    ax.set_ylabel("recovered impulse [N s] (backward < 0)")
+    ax.grid(alpha=.3); ax.legend(fontsize=8)
+    fig.tight_layout(); fig.savefig(path, dpi=110); plt.close(fig)
