@@ -290,7 +290,9 @@ class WalkerQP(Controller):
         tau = M[act] @ a + ha - Jc[:, act].T @ f
         # tau_a with B tau_a = tau on the actuated rows (the identity for joint actuators in actuator order)
         Ba = terms.B[act]
-        tau_a = np.linalg.solve(Ba, tau) if Ba.shape[0] == Ba.shape[1] else np.linalg.lstsq(Ba, tau, rcond=None)[0]
+        if m.get("B_identity") is None:
+            m["B_identity"] = Ba.shape[0] == Ba.shape[1] and np.array_equal(Ba, np.eye(Ba.shape[0]))
+        tau_a = tau if m["B_identity"] else np.linalg.lstsq(Ba, tau, rcond=None)[0]
         self.last = {"contacts": tuple(contacts), "a": a, "f": {c: f[sum(dims[:i]):sum(dims[:i + 1])]
                                                                for i, c in enumerate(contacts)},
                      "status": qp.results.info.status.name, "iter": int(qp.results.info.iter), "retried": retried,

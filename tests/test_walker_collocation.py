@@ -65,6 +65,15 @@ def test_boundary_impact_and_periodicity(solved):
     np.testing.assert_allclose(v0, R @ vp[2:], atol=1e-7)
     assert imp[1] > 0          # the ground pushes on the landing foot
     assert vp[1] >= -1e-9      # the old stance foot leaves the ground (does not go down)
+    # both are constraints of the NLP (rows with bounds [0, inf) equal to the impulse and the lift-off
+    # velocity at the solution), not only checks after the fact
+    import casadi as ca
+    nl = p.col.nlp
+    _, _, _, lbg, ubg = nl.bounds()
+    gv = np.array(ca.Function("g", [nl.wvec()], [ca.vertcat(*nl.g)])(r["w"])).ravel()
+    one_sided = (lbg == 0) & np.isinf(ubg)
+    assert np.any(one_sided & np.isclose(gv, r["impulse"][1], atol=1e-9))
+    assert np.any(one_sided & np.isclose(gv, r["v_plus"][1], atol=1e-9))
     # no knee hyperextension, torque and rate bounds
     assert np.all(d["q"][1] <= 1e-9) and np.all(d["q"][4] >= -1e-9)
     assert np.all(np.abs(d["u"]) <= 100 + 1e-6) and np.all(np.abs(d["v"]) <= 20 + 1e-6)

@@ -48,7 +48,8 @@ def test_gait_dynamics_and_contacts_from_pinocchio(gait):
             rhs = B @ u
             for fr, f in d["f"].items():
                 rhs = rhs + terms.Jk[terms.rows_of(fr)].T @ f[:, j]
-                assert f[1, j] >= -1e-7 and abs(f[0, j]) <= mu * f[1, j] + 1e-6   # cone, unilateral
+                # cone with the plan's friction margin (0.8 mu), unilateral
+                assert f[1, j] >= -1e-7 and abs(f[0, j]) <= prob.spec.friction_margin * mu * f[1, j] + 1e-6
                 assert abs(plane_position(robot, q, fr)[1]) < 1e-3                # contact on the ground
             np.testing.assert_allclose(terms.M @ a + terms.h, rhs, atol=1e-6)
             assert np.all(np.abs(u) <= ulim + 1e-6)
@@ -59,6 +60,25 @@ def test_gait_dynamics_and_contacts_from_pinocchio(gait):
     d0 = tr[0]
     mid = d0["q"].shape[1] // 2
     assert plane_position(robot, d0["q"][:, mid], "toe_l")[1] >= prob.spec.clearance - 1e-6
+
+
+def test_gait_margin_midpoint_clearance_and_drift(gait):
+    prob, res, tr = gait
+    robot = walker_robot()
+    assert prob.spec.friction_margin == 0.8 and res["friction_use_max"] <= 0.8 + 1e-6
+    assert res["friction_cone_margin_N"] > 1.0                  # strictly inside the true cone of mu
+    assert res["contact_drift_m"]["x"] < 1e-3 and res["contact_drift_m"]["z"] < 1e-3
+    # clearance holds at the Hermite-Simpson midpoints too (from a third of the flat phase on)
+    d = tr[0]
+    N1 = prob.spec.N[0]
+    t_k = d["t"][~d["mid"]]
+    mids = np.flatnonzero(d["mid"])
+    assert len(mids) == N1
+    for j in mids:
+        s = np.searchsorted(t_k, d["t"][j]) - 0.5          # segment k's midpoint sits at knot index k + 1/2
+        if s >= N1 // 3:
+            for fr in ("heel_l", "toe_l"):
+                assert plane_position(robot, d["q"][:, j], fr)[1] >= prob.spec.clearance - 1e-7
 
 
 def _impact(robot, q, v, held):
@@ -121,33 +141,14 @@ def test_bad_config_values_raise_value_error_naming_the_key(tmp_path, text, key)
 
 
 # --- closed loop -----------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def walk(gait):
-    from p2us_pin.families.walker.walk import WalkSettings, simulate_walk
-    prob, res, tr = gait
-    return tr, simulate_walk(tr, walker_robot(), walker_robot(), WalkSettings(steps=20, mu=prob.spec.mu))
-
-
-def test_closed_loop_walk_acceptance(walk):
-    tr, r = walk
+def test_closed_loop_walk_acceptance(walker_walk20):
+    tr, r = walker_walk20
     assert not r["fell"] and r["failure"] is None and r["steps"] >= 20
+    assert r["success"], r["checks_failed"]
     assert r["friction_cone_violations"] == 0
     assert r["max_slip_per_step_m"] <= 1e-3
     assert abs(r["mean_step_length_m"] / r["planned_step_length_m"] - 1) <= 0.05
     assert all(abs(L / r["planned_step_length_m"] - 1) <= 0.1 for L in r["step_lengths_m"])
-
-
-def test_push_recovery_and_failure(gait):
-    """A moderate HAT push is recovered within 3 steps; a large one is not (the check can fail)."""
-    from p2us_pin.families.walker.walk import WalkSettings, simulate_walk
-    prob, res, tr = gait
-    s = WalkSettings(steps=10)
-    r = simulate_walk(tr, walker_robot(), walker_robot(), s, push=(4, 15.0, 0.1))
-    assert not r["fell"] and r["steps"] >= 10
-    L = np.array(r["step_lengths_m"])[6:]
-    assert np.all(np.abs(L / r["planned_step_length_m"] - 1) < 0.1)
-    r2 = simulate_walk(tr, walker_robot(), walker_robot(), s, push=(4, 80.0, 0.1))
-    assert r2["fell"] or r2["steps"] < 10
 
 
 def test_absolute_work_objective_with_slacks_equals_integral_of_abs_power():

@@ -206,3 +206,25 @@ def test_bad_walk_output_keys_raise_naming_the_key(tmp_path, text, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
         run_walk(p, tmp_path / "never")
     assert not (tmp_path / "never").exists()
+
+
+def test_gait_configs_run_through_the_pipeline_and_old_files_still_optimize(tmp_path, capsys):
+    """`p2us-pin run` of a gait config runs the walker_gait kind (core results layout); optimize-gait
+    also reads a gait file without a [scenario] table; unknown keys get the shared did-you-mean."""
+    from p2us_pin.cli import main
+    assert main(["run", str(ROOT / "configs/kelly5_hs12.toml"), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    files = {p.name for p in (tmp_path / "r").iterdir()}
+    assert {"config.toml", "metrics.json", "gait.json", "trajectory.npz", "joints_torques.png"} <= files
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert m["status"] == "Solve_Succeeded" and m["segments"] == 12
+    assert 'kind = "walker_gait"' in (tmp_path / "r" / "config.toml").read_text()
+    old = "\n".join(l for l in (ROOT / "configs/kelly5_hs12.toml").read_text().splitlines()
+                    if not l.startswith(("[scenario]", "kind =", "name =")))
+    (tmp_path / "old.toml").write_text(old)
+    g = optimize_gait(tmp_path / "old.toml", None)
+    assert g["objective"] == pytest.approx(m["objective"], rel=1e-12)
+    (tmp_path / "bad.toml").write_text(old.replace("[solver]", "[solver]\ntoll = 1e-9"))
+    capsys.readouterr()
+    assert main(["optimize-gait", str(tmp_path / "bad.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "solver.toll: unknown key; did you mean 'tol'?" in err and len(err.strip().splitlines()) == 1

@@ -611,22 +611,29 @@ class Robot:
             Jtd = np.vstack([dJf[:3] @ S + Jf[:3] @ Sd, Ei @ (Jwd - Ed @ Ei @ Jw)])
         return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd, B=Br)
 
-    def full_terms(self, q: np.ndarray, v: np.ndarray, contacts=(), drift: bool = True) -> FullTerms:
+    def full_terms(self, q: np.ndarray, v: np.ndarray, contacts=(), drift: bool = True,
+                   dynamics: bool = True) -> FullTerms:
         """Dynamics in the full coordinates with the Jacobians of a set of contacts.
 
         ``M a + h = B tau_a + J_k^T f`` with ``h`` = Coriolis + gravity (``nonLinearEffects``) and, for
         the contacts named in ``contacts`` (an active or candidate contact set, in that order), ``J_k``
         (rows x nv, world frame: the rows of each contact's plane), the drift ``dJ_k v`` (classical
         acceleration of the contact points at a = 0; zeros without ``drift``) and the points' world
-        positions ``pk``, together with the always-active constraint rows ``J_c``, ``dJ_c v``.
+        positions ``pk``, together with the always-active constraint rows ``J_c``, ``dJ_c v``. Without
+        ``dynamics`` only the kinematic terms are computed (``M`` and ``h`` are None).
         """
         m, d = self.model, self.data
-        M = pin.crba(m, d, q)
-        h = pin.nonLinearEffects(m, d, q, v).copy()
-        pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        M = h = None
+        if dynamics:
+            M = pin.crba(m, d, q)
+            h = pin.nonLinearEffects(m, d, q, v).copy()
+        if drift or self.nc:
+            pin.computeJointJacobiansTimeVariation(m, d, q, v)
+        else:
+            pin.computeJointJacobians(m, d, q)
         names = tuple(contacts)
         Jk, dJk_v, pk = self._contact_block(names, v, drift)
-        Jc, dJc = self._jacobians_from_data(True, v)
+        Jc, dJc = self._jacobians_from_data(True, v) if self.nc else (np.zeros((0, self.nv)), None)
         return FullTerms(M=M, h=h, B=self.B, Jk=Jk, dJk_v=dJk_v, contacts=names,
                          Jc=Jc, dJc_v=dJc @ v if dJc is not None else np.zeros(0),
                          pk=pk, axes=tuple(tuple(self.contacts[n].plane_rows) for n in names))
@@ -640,7 +647,8 @@ class Robot:
             return np.zeros((0, nv)), np.zeros(0), np.zeros((0, 3))
         cs = [self.contacts[n] for n in names]
         joints = np.array([c.joint for c in cs], dtype=int)
-        H = np.array([self.data.oMi[int(j)].homogeneous for j in joints])
+        uj, inv = np.unique(joints, return_inverse=True)
+        H = np.array([self.data.oMi[int(j)].homogeneous for j in uj])[inv]
         local = np.array([c.placement.translation for c in cs])
         P = H[:, :3, 3] + (H[:, :3, :3] @ local[:, :, None])[:, :, 0]
         mask = self._support_mask[joints][:, None, :]

@@ -68,8 +68,8 @@ class ReducedTerms:
 class FullTerms:
     """Full-coordinate dynamics with an active contact set (see the module docstring)."""
 
-    M: np.ndarray  # (nv, nv)
-    h: np.ndarray  # (nv,) Coriolis + centrifugal + gravity
+    M: np.ndarray | None  # (nv, nv); None for kinematic terms only (``full_terms(dynamics=False)``)
+    h: np.ndarray | None  # (nv,) Coriolis + centrifugal + gravity
     B: np.ndarray  # (nv, na)
     Jk: np.ndarray  # (rows, nv) stacked contact Jacobians of ``contacts``
     dJk_v: np.ndarray  # (rows,) contact drift dJ_k v
@@ -82,8 +82,10 @@ class FullTerms:
     axes: tuple = ()
 
     def __post_init__(self):
-        starts = np.cumsum([0] + [len(a) for a in self.axes])
-        self._rows = {n: slice(int(starts[i]), int(starts[i + 1])) for i, n in enumerate(self.contacts)}
+        self._rows, k = {}, 0
+        for n, a in zip(self.contacts, self.axes):
+            self._rows[n] = slice(k, k + len(a))
+            k += len(a)
 
     def rows_of(self, name: str) -> slice:
         """The rows of contact ``name`` in ``Jk`` / ``dJk_v``."""

@@ -65,11 +65,17 @@ class SolverSection(Strict):
                                                    "from it (kelly5: N, 0 = off; walker: 3 counts)")
 
 
-class GaitOutputs(Strict):
+class FamilyOutputs(Strict):
+    """``[outputs]`` of the walker's files: where results go and what is written."""
+
     dir: str = "results"
     plots: bool = True
-    scene: bool = False
+    scene: bool = True
     scene_fps: int = Field(default=25, ge=5, le=25)
+
+
+class GaitOutputs(FamilyOutputs):
+    scene: bool = False
     scene_steps: Union[int, None] = Field(default=None, ge=1, le=100, description="steps shown (walker default 4; "
                                           "kelly5: 1)")
 
@@ -95,11 +101,12 @@ def _pairs(val, n: int, key: str) -> None:
         raise ConfigError(f"{key} = {val!r}: expected {n} pair(s) [min, max] with 0 < min <= max")
 
 
-def check_gait(cfg: GaitFile) -> GaitFile:
-    """Problem-dependent checks and defaults (fills segments, durations, scene_steps). Raises ConfigError."""
+def check_gait(cfg: GaitFile, from_file: bool = True) -> GaitFile:
+    """Problem-dependent checks and defaults (fills segments, durations, scene_steps). Raises ConfigError.
+    ``from_file``: the config comes from a user's file (a resolved config carries every table)."""
     c, s, o = cfg.collocation, cfg.solver, cfg.outputs
     if cfg.problem.model == "kelly5":
-        if "gait" in cfg.model_fields_set:
+        if from_file and "gait" in cfg.model_fields_set:
             raise ConfigError("gait: the [gait] table is for problem.model = \"walker\" (Kelly's benchmark fixes "
                               "speed, step and friction)")
         for key in ("duration_bounds", "duration_guess"):
@@ -232,11 +239,8 @@ class StudySection(Strict):
     variants: list[Variant] = Field(default_factory=list)
 
 
-class WalkOutputs(Strict):
-    dir: str = "results"
-    plots: bool = True
-    scene: bool = True
-    scene_fps: int = Field(default=25, ge=5, le=25)
+class WalkOutputs(FamilyOutputs):
+    pass
 
 
 class WalkFile(ScenarioFile):

@@ -84,7 +84,7 @@ class StateEstimator:
     def _kinematic_base(self, qh, vh):
         q0 = qh.copy()
         q0[0] = q0[1] = 0.0
-        terms = self.robot.full_terms(q0, np.zeros_like(vh), POINTS, drift=False)
+        terms = self.robot.full_terms(q0, np.zeros_like(vh), POINTS, drift=False, dynamics=False)
         k = int(np.argmin(terms.pk[:, 2]))
         name = POINTS[k]
         J = terms.Jk[terms.rows_of(name)]          # rows x, z; base columns 0, 1 are the identity

@@ -33,7 +33,7 @@ class WalkerGaitKind(ScenarioKind):
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
         from .optimize import solve_gait
 
-        cfg = check_gait(GaitFile.model_validate(spec.config))
+        cfg = check_gait(GaitFile.model_validate(spec.config), from_file=False)
         summary, tr, w = solve_gait(cfg)
         failure = None if summary["success"] else f"the gait NLP did not converge: {summary['status']}"
         return {"label": spec.label, "metrics": summary, "log": {"trajectory": tr, "w": w}, "failure": failure}

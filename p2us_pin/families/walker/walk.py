@@ -105,7 +105,7 @@ def swing_task(robot, planned: tuple, q_r, v_r, a_r) -> PointTask | None:
         return None
     swing = next(f for f in FEET if f not in feet)
     point, base = FEET[swing][0], next(p for p in FEET[feet[0]] if p in planned)
-    terms = robot.full_terms(q_r, v_r, (point, base))
+    terms = robot.full_terms(q_r, v_r, (point, base), dynamics=False)
     sp, sb = terms.rows_of(point), terms.rows_of(base)
     Jr, dr = terms.Jk[sp] - terms.Jk[sb], terms.dJk_v[sp] - terms.dJk_v[sb]
     return PointTask(point, base, terms.pk[0, [0, 2]] - terms.pk[1, [0, 2]], Jr @ v_r, Jr @ a_r + dr)
