@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -48,7 +49,7 @@ def robot_summary(robot, samples: int = 200, seed: int = 0) -> dict:
         "nq": robot.nq,
         "nv": robot.nv,
         "na": robot.na,
-        "mobility": robot.nv - robot.nc,
+        "mobility": robot.mobility,
         "loops": len(robot.loops),
         "constraint_rows": robot.nc,
         "actuated": robot.actuated_joints,
@@ -132,6 +133,7 @@ def _scene_inputs_from_results(res):
 
 
 def _export(args) -> int:
+    from .core.files import ensure_dir, file_errors
     from .core.results import load_results
     from .core.scene import scene_html
 
@@ -140,7 +142,9 @@ def _export(args) -> int:
     fps = int(res.config.get("outputs", {}).get("scene_fps", 25)) if args.fps is None else args.fps
     html = scene_html(robot, logs, extras, fps=fps)
     out = Path(args.out) if args.out else Path(args.results_dir) / "scene.html"
-    out.write_text(html)
+    ensure_dir(out.parent, "the folder of --out")
+    with file_errors(out, "write the scene"):
+        out.write_text(html)
     print(f"{out} ({len(html) / 1e6:.2f} MB)")
     return 0
 
@@ -189,8 +193,8 @@ def _tune(args) -> int:
             lo, hi = (float(x) for x in rng.split(":"))
         except ValueError:
             raise ConfigError(f"--bound {b!r}: write GAIN=LO:HI, e.g. zeta=0.01:2000") from None
-        if not 0 < lo < hi:
-            raise ConfigError(f"--bound {b!r}: need 0 < LO < HI (gains are searched in log scale)")
+        if not (0 < lo < hi and math.isfinite(hi)):
+            raise ConfigError(f"--bound {b!r}: need 0 < LO < HI, finite (gains are searched in log scale)")
         bounds[name] = (lo, hi)
     try:
         out = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
@@ -262,12 +266,13 @@ def _list(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="p2us-pin", description=__doc__.splitlines()[0])
+    p = _Parser(prog="p2us-pin", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"p2us-pin {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     pi = sub.add_parser("info", help="print a model summary of a URDF (path or bundled name)")
     pi.add_argument("urdf")
-    pi.add_argument("--samples", type=int, default=200, help="random actuations for the workspace sample")
+    pi.add_argument("--samples", type=_number(int, 0, 100_000), default=200,
+                    help="random actuations for the workspace sample")
     pi.add_argument("--json", action="store_true")
     pi.set_defaults(func=_info)
 
@@ -279,7 +284,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     pv = sub.add_parser("view", help="live meshcat view of a scenario (simulated now) or of a results folder")
     pv.add_argument("target", help="scenario TOML, bundled name, or results folder")
-    pv.add_argument("--hold", type=float, default=None, help="seconds to keep the viewer (default: until Ctrl-C)")
+    pv.add_argument("--hold", type=_number(float, 0.0, 1e7), default=None,
+                    help="seconds to keep the viewer (default: until Ctrl-C)")
     pv.add_argument("--open", action="store_true", help="open the URL in the default browser")
     pv.add_argument("--quiet", action="store_true")
     pv.set_defaults(func=_view)
@@ -287,7 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
     pe = sub.add_parser("export", help="write scene.html (self-contained animation) from a results folder")
     pe.add_argument("results_dir")
     pe.add_argument("--out", default=None, help="HTML file (default RESULTS_DIR/scene.html)")
-    pe.add_argument("--fps", type=int, default=None, help="animation frame rate (default: the run's scene_fps)")
+    pe.add_argument("--fps", type=_number(int, 1, 120), default=None,
+                    help="animation frame rate, 1..120 (default: the run's scene_fps)")
     pe.set_defaults(func=_export)
 
     pp_ = sub.add_parser("plan", help="plan the reference trajectory of a scenario only")
@@ -299,10 +306,11 @@ def build_parser() -> argparse.ArgumentParser:
     pt = sub.add_parser("tune", help="Harmony-Search one controller's gains on the paper's cost (eq. 52)")
     pt.add_argument("config", help="scenario config (path or bundled name)")
     pt.add_argument("--controller", default="ABS", help="label of the controller to tune (default ABS)")
-    pt.add_argument("--horizon", type=float, default=3.0, help="seconds of the scenario per evaluation")
-    pt.add_argument("--seed", type=int, default=0, help="Harmony Search seed (recorded in the output)")
-    pt.add_argument("--hms", type=int, default=15, help="harmony memory size")
-    pt.add_argument("--iterations", type=int, default=105, help="improvisations")
+    pt.add_argument("--horizon", type=_number(float, 1e-3, 3600.0), default=3.0,
+                    help="seconds of the scenario per evaluation")
+    pt.add_argument("--seed", type=_number(int, 0), default=0, help="Harmony Search seed (recorded in the output)")
+    pt.add_argument("--hms", type=_number(int, 2, 10_000), default=15, help="harmony memory size")
+    pt.add_argument("--iterations", type=_number(int, 0, 1_000_000), default=105, help="improvisations")
     pt.add_argument("--bound", action="append", default=[], metavar="GAIN=LO:HI",
                     help="search box of one gain (repeatable; default: one decade around the config's gains)")
     pt.add_argument("--out", default=None, help="write tuning.json here (a folder)")
@@ -317,13 +325,65 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split()) or "(no message)"
+
+
+def save_traceback(exc: BaseException) -> str:
+    """Write the traceback of an internal error to a file (``$P2US_PIN_TRACEBACK_DIR`` or the
+    system temp folder) and return its path, or a note of why it could not be saved."""
+    import datetime
+    import os
+    import tempfile
+    import traceback
+
+    folder = Path(os.environ.get("P2US_PIN_TRACEBACK_DIR") or Path(tempfile.gettempdir()) / "p2us-pin")
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, path = tempfile.mkstemp(prefix=f"traceback-{stamp}-", suffix=".txt", dir=folder)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(f"p2us-pin {' '.join(sys.argv[1:])}\n\n")
+            fh.write("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+        return f"traceback saved in {path}"
+    except OSError as err:
+        return f"the traceback could not be saved: {err.strerror or err}"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``error: <prog>: <problem> (see <prog> --help)``, exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {_one_line(message)} (see {self.prog} --help)\n")
+
+
+def _number(kind, lo=None, hi=None):
+    """An argparse type: an ``int`` or a finite ``float`` inside [lo, hi]."""
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            span = f"from {lo} to {hi}" if hi is not None else f"at least {lo}"
+            raise argparse.ArgumentTypeError(f"{text} is out of range (allowed: {span})")
+        return v
+
+    return parse
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Exit codes: 0 success; 2 bad input, an unusable file or path, or a diverged
+    run (``error: <one line>`` on stderr); 1 an internal error (one line on stderr naming the file
+    that holds the traceback). No traceback is ever printed on the terminal."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except P2usError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
@@ -333,11 +393,15 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except Exception as exc:  # a bug, not bad input: say so, keep the traceback for the report
-        import traceback
+    except OSError as exc:  # the file system refused a path: the same one-line error as core/files.py
+        from .core.files import reason, show_path
 
-        traceback.print_exc()
-        print(f"internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        where = f" {show_path(exc.filename)}" if exc.filename is not None else ""
+        print(f"error: cannot access{where}: {reason(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # a bug, not bad input: say so in one line, keep the traceback in a file
+        print(f"internal error: {type(exc).__name__}: {_one_line(exc)[:300]} ({save_traceback(exc)}; please "
+              "report it)", file=sys.stderr)
         return 1
 
 

@@ -145,7 +145,7 @@ def make_p2us(lumped: bool) -> str:
     q_home = p2us_home_slider(p, p["home_z"])
     rod_m = p["m_l"] / 2
     if lumped:
-        cross_m, cross_I = 0.0, 1e-9
+        cross_m, cross_I = 0.0, 0.0  # massless crosses (a zero mass carries no rotational inertia)
         slider_m = p["m_p"]
     else:
         cross_m, cross_I = p["cross_mass"], 2e-7

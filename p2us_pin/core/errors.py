@@ -43,6 +43,11 @@ class ConfigError(P2usError, ValueError):
     """A scenario configuration key or value is invalid (also a ValueError)."""
 
 
+class FileError(P2usError):
+    """A file or folder cannot be read or written: unreadable, binary, truncated or corrupted input,
+    an output path that cannot be created. The message names the path and the reason."""
+
+
 class SimulationDiverged(P2usError):
     """A simulation produced NaN, lost its loop closure or left the workspace.
 

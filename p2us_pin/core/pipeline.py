@@ -16,13 +16,17 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+import numpy as np
+
 from . import registry
+from .files import ensure_dir, file_errors
 from .results import Results, jsonable
 
 
@@ -100,20 +104,54 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
     and (with ``write``) the results folder ``out`` (default ``<outputs.dir>/<name>-<timestamp>``).
 
     Diverged runs are kept (partial logs) and recorded as failures in the results; the caller decides
-    whether they are an error (:func:`p2us_pin.api.run` raises after writing everything).
+    whether they are an error (:func:`p2us_pin.api.run` raises after writing everything). A run that
+    ends with a non-finite metric is recorded as a failure too (never a silent success). With
+    ``write``, the results folder is created (and checked writable) before anything is computed, so
+    an unusable output path costs nothing.
     """
     t0 = time.perf_counter()
     kind = registry.get_kind(cfg.scenario.kind)
-    prepared = kind.prepare(cfg, progress=progress)
-    executor = executor or SerialExecutor()
-    records = executor.map(run_one, prepared.specs, progress=progress)
+    created = None
+    if write:
+        parent = getattr(getattr(cfg, "outputs", None), "dir", "results")
+        with file_errors(parent if out is None else out, "create the results folder"):
+            out = Path(out) if out is not None else default_out(cfg.scenario.name, parent)
+            created = out if not out.exists() else None
+        ensure_dir(out, "the results folder")
+    try:
+        prepared = kind.prepare(cfg, progress=progress)
+        executor = executor or SerialExecutor()
+        records = executor.map(run_one, prepared.specs, progress=progress)
+    except BaseException:  # nothing computed: do not leave an empty folder behind
+        if created is not None and created.is_dir() and not any(created.iterdir()):
+            created.rmdir()
+        raise
     records = sorted(records, key=lambda r: r["index"])
+    for rec in records:
+        if not rec.get("failure"):
+            bad = nonfinite_metrics(rec.get("metrics"))
+            if bad:
+                rec["failure"] = f"{rec['label']}: non-finite metric {bad[0]} (the run produced NaN or inf)"
     results = kind.finish(cfg, prepared, records)
     results.metrics["wall_s"] = time.perf_counter() - t0
     if write:
-        parent = getattr(getattr(cfg, "outputs", None), "dir", "results")
-        out = Path(out) if out is not None else default_out(cfg.scenario.name, parent)
-        kind.write(results, cfg, out, progress=progress)
-        results.out = out
-        results.files = sorted(p.name for p in out.iterdir() if p.is_file())
+        with file_errors(out, "write the results folder"):
+            kind.write(results, cfg, out, progress=progress)
+            results.out = out
+            results.files = sorted(p.name for p in out.iterdir() if p.is_file())
     return results
+
+
+def nonfinite_metrics(metrics, prefix: str = "") -> list[str]:
+    """Key paths of the NaN / inf numbers in a metrics dict (nested dicts and lists searched)."""
+    out: list[str] = []
+    if isinstance(metrics, dict):
+        for k, v in metrics.items():
+            out += nonfinite_metrics(v, f"{prefix}.{k}" if prefix else str(k))
+    elif isinstance(metrics, (list, tuple)):
+        for i, v in enumerate(metrics):
+            out += nonfinite_metrics(v, f"{prefix}[{i}]")
+    elif isinstance(metrics, (float, int, np.floating, np.integer)) and not isinstance(metrics, bool):
+        if not math.isfinite(float(metrics)):
+            out.append(f"{prefix} = {float(metrics)}")
+    return out

@@ -19,13 +19,17 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from . import registry
+from .budget import check_values
 from .config.base import Strict
 from .errors import ConfigError, UnreachableError
 from .trajectory import TaskTrajectory
-from .workspace import workspace_check
+from .workspace import VALUES_PER_POSE, workspace_check
+
+#: samples per second of reference.duration drawn in the plots and the scene (see scene_extras)
+DRAWN_PER_SECOND = 50
 
 Vec3 = list[float]
 
@@ -50,6 +54,21 @@ class ReferenceBase(Strict):
     cond_max: float = Field(default=50.0, gt=1.0, description="max condition number of dIK/dx on the path")
     start: Vec3 | None = Field(default=None, min_length=3, max_length=3)
     goal: Vec3 | None = Field(default=None, min_length=3, max_length=3)
+
+    @field_validator("duration")
+    @classmethod
+    def _drawn_samples(cls, v: float) -> float:
+        check_values(4 * max(50.0, v * DRAWN_PER_SECOND),
+                     f"the reference's plot and scene samples ({DRAWN_PER_SECOND} per second)",
+                     "shorten the duration")
+        return v
+
+    @field_validator("n_check")
+    @classmethod
+    def _check_samples(cls, v: int) -> int:
+        check_values(v * VALUES_PER_POSE, f"the path check ({v} samples, ~{VALUES_PER_POSE} values each)",
+                     "use fewer samples")
+        return v
 
 
 class SplineReference(ReferenceBase):
@@ -146,12 +165,16 @@ def check_ends(robot, start, goal, cond_max: float) -> None:
 def check_trajectory(robot, traj, obstacles, margin, dims, alpha, beta, n_check, cond_max, history, wall, seed,
                      evals) -> PlanResult:
     """The path check of the module docstring on ``n_check`` samples; returns the PlanResult."""
-    X = traj.sample(n_check)[1]
+    T, X = traj.sample(n_check)
     Cc, clear = obstacle_terms(X, obstacles, margin, dims)
     L = path_length(X)
     ws = workspace_check(robot, np.vstack([traj.points, X]), cond_max=cond_max)
     feasible = bool(clear >= 0 and ws.ok.all())
-    info = {"max_cond": float(np.max(ws.cond)), "workspace_ok": bool(ws.ok.all())}
+    info = {"max_cond": float(np.max(ws.cond)), "workspace_ok": bool(ws.ok.all()), "cond_max": float(cond_max)}
+    if obstacles and clear < 0:
+        gap = np.array([np.linalg.norm(X[:, :dims] - c[:dims], axis=1) - (r + margin) for c, r in obstacles])
+        k, j = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        info["clearance_obstacle"], info["clearance_t"] = int(k), float(T[j])
     if not ws.ok.all():
         i = int(np.argmin(ws.ok))
         info["workspace_failure"] = f"{np.vstack([traj.points, X])[i].round(5).tolist()}: {ws.reason[i]}"
@@ -169,10 +192,44 @@ def common(ref) -> dict:
         raise ConfigError(f"reference.dims = {dims}: use 2 (horizontal plane) or 3")
     if dims == 2 and abs(start[2] - goal[2]) > 1e-12:
         raise ConfigError("reference.dims = 2 needs start and goal at the same height (the plane z = start[2])")
-    return {"start": start, "goal": goal, "T": float(get("duration", 10.0)), "dims": dims,
-            "margin": float(get("margin", 0.0)), "alpha": float(get("alpha", 1.0)), "beta": float(get("beta", 1.0)),
-            "n_check": int(get("n_check", 2001)), "cond_max": float(get("cond_max", 50.0)),
-            "obstacles": obstacles_of(ref)}
+    out = {"start": start, "goal": goal, "T": float(get("duration", 10.0)), "dims": dims,
+           "margin": float(get("margin", 0.0)), "alpha": float(get("alpha", 1.0)), "beta": float(get("beta", 1.0)),
+           "n_check": int(get("n_check", 2001)), "cond_max": float(get("cond_max", 50.0)),
+           "obstacles": obstacles_of(ref)}
+    return out
+
+
+def check_ends_clear(c: dict) -> None:
+    """Start and goal of a reference (:func:`common`'s dict) outside every obstacle grown by the
+    margin: no path can keep the clearance otherwise, so the request is rejected before any
+    planning (:class:`ConfigError`)."""
+    margin, dims = c["margin"], c["dims"]
+    for key in ("start", "goal"):
+        p = c[key]
+        for k, (o, r) in enumerate(c["obstacles"]):
+            d = float(np.linalg.norm(np.asarray(p, float)[:dims] - o[:dims]))
+            if d < r + margin:
+                where = "inside" if d < r else "within the margin of"
+                raise ConfigError(f"reference.{key} = {np.round(p, 6).tolist()} lies {where} obstacle {k} "
+                                  f"(distance {d:.4g} m < radius {r:g} + margin {margin:g} m): no path can keep the "
+                                  f"clearance; move the {key} or the obstacle, or reduce reference.margin")
+
+
+def require_feasible(result: "PlanResult", kind: str) -> None:
+    """Reject a planned or given path that violates what the reference asks (obstacle clearance,
+    workspace), before any simulation runs; :class:`ConfigError` naming the obstacle or the pose."""
+    if result.feasible:
+        return
+    fix = ("move the spline's points or reduce reference.margin" if kind == "spline" else
+           f"the '{kind}' planner found no clear path: raise its iterations, move the obstacles or reduce "
+           "reference.margin")
+    info = result.info
+    if result.clearance < 0:
+        k, t = info.get("clearance_obstacle", "?"), info.get("clearance_t", float("nan"))
+        raise ConfigError(f"reference: the path comes {-result.clearance:.3g} m closer to obstacle {k} than its "
+                          f"radius + margin (at t = {t:.3g} s); {fix}")
+    raise ConfigError(f"reference: the path leaves the usable workspace at {info.get('workspace_failure', '?')} "
+                      f"(reference.cond_max = {info.get('cond_max', '?')}); {fix.split(': ', 1)[-1]}")
 
 
 def plan_spline(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
@@ -182,6 +239,7 @@ def plan_spline(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult
     points = ref.points if hasattr(ref, "points") else ref["points"]
     times = getattr(ref, "times", None) if not isinstance(ref, dict) else ref.get("times")
     check_ends(robot, c["start"], c["goal"], c["cond_max"])
+    check_ends_clear(c)
     P = np.asarray(points, float)
     times = np.asarray(times if times is not None else np.linspace(0, c["T"], len(P)), float)
     traj = TaskTrajectory(P, times)

@@ -17,13 +17,13 @@ from __future__ import annotations
 import csv
 import json
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, FileError
+from .files import file_errors, is_file, read_json, read_npz, read_text, read_toml_text, show_path
 from .simulate import SimulationLog
 
 #: arrays of a SimulationLog written per controller (2-D ones get one CSV column per component)
@@ -138,14 +138,18 @@ def write_timeseries(out: Path, label: str, log: SimulationLog, fmt: str = "npz"
 
 
 def read_timeseries(path: Path, meta: dict | None = None) -> SimulationLog:
-    """Inverse of :func:`write_timeseries`."""
+    """Inverse of :func:`write_timeseries`; a truncated or corrupted file is a
+    :class:`~p2us_pin.core.errors.FileError` naming it."""
+    path = Path(path)
     if path.suffix == ".npz":
-        with np.load(path) as z:
-            arrays = {k: z[k] for k in z.files}
+        arrays = read_npz(path, "time series")
     else:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
-        header, data = rows[0], np.array(rows[1:], float).reshape(len(rows) - 1, len(rows[0]))
+        with file_errors(path, "read time series"):
+            with open(path, newline="", encoding="utf-8") as fh:
+                rows = list(csv.reader(fh))
+            if not rows:
+                raise EOFError
+            header, data = rows[0], np.array(rows[1:], float).reshape(len(rows) - 1, len(rows[0]))
         groups: dict[str, list[int]] = {}
         for j, h in enumerate(header):
             m = re.fullmatch(r"(.+)_(\d+)", h)
@@ -154,9 +158,13 @@ def read_timeseries(path: Path, meta: dict | None = None) -> SimulationLog:
         arrays = {}
         for k, idx in groups.items():
             arrays[k] = data[:, idx[0]] if k in ("t", "residual", "kinetic", "potential", "spring") else data[:, idx]
+    _check_arrays(path, arrays)
     n = len(arrays["t"])
     get = lambda k, shape=(n, 0): arrays.get(k, np.zeros(shape))  # noqa: E731
-    meta = dict(meta or {})
+    meta = dict(meta) if isinstance(meta, dict) else {}
+    wall = meta.get("wall_s", 0.0)
+    meta["wall_s"] = wall if isinstance(wall, (int, float)) and not isinstance(wall, bool) else 0.0
+    meta["meta"] = meta.get("meta") if isinstance(meta.get("meta"), dict) else {}
     return SimulationLog(
         t=arrays["t"], q=get("q"), v=get("v"), qa=get("qa"), va=get("va"), tau=get("tau"),
         disturbance=get("disturbance"), residual=get("residual", (n,)), x=get("x"),
@@ -166,21 +174,76 @@ def read_timeseries(path: Path, meta: dict | None = None) -> SimulationLog:
     )
 
 
+def _check_arrays(path: Path, arrays: dict) -> None:
+    """Every array of a time series has one row per sample of ``t`` (a 1-D time vector)."""
+    def bad(why):
+        raise FileError(f"cannot read time series {show_path(path)}: {why}; the file is truncated or corrupted")
+
+    t = arrays.get("t")
+    if t is None or t.ndim != 1 or not np.issubdtype(t.dtype, np.number):
+        bad("no 1-D time array 't'")
+    for k, a in arrays.items():
+        if not np.issubdtype(a.dtype, np.number) or a.ndim == 0 or len(a) != len(t):
+            bad(f"array '{k}' has shape {a.shape}, not one row per time sample ({len(t)})")
+
+
+#: tables of a results folder's config.toml that readers use, and the type of their keys
+_CONFIG_SHAPE = {"scenario": {"name": str}, "robot": {"urdf": str}, "outputs": {"scene_fps": int},
+                 "reference": {"dims": int, "obstacles": list}}
+
+
+def _check_config(path: Path, config) -> dict:
+    """The saved config is a table of tables with the keys readers use of the right type."""
+    def bad(why):
+        raise FileError(f"cannot read {show_path(path)}: {why}; the file is corrupted")
+
+    if not isinstance(config, dict):
+        bad("not a table")
+    for table, keys in _CONFIG_SHAPE.items():
+        t = config.get(table, {})
+        if not isinstance(t, dict):
+            bad(f"[{table}] is not a table")
+        for k, typ in keys.items():
+            if k in t and (not isinstance(t[k], typ) or isinstance(t[k], bool)):
+                bad(f"{table}.{k} = {t[k]!r} is not a {typ.__name__}")
+    for i, o in enumerate(config.get("reference", {}).get("obstacles", [])):
+        c = o.get("center") if isinstance(o, dict) else None
+        if not (isinstance(c, list) and len(c) == 3 and all(isinstance(x, (int, float)) for x in c)
+                and isinstance(o.get("radius"), (int, float))):
+            bad(f"reference.obstacles[{i}] is not {{center = [x, y, z], radius = r}}")
+    return config
+
+
 def load_results(directory: str | Path) -> Results:
-    """Read a results folder written by :func:`p2us_pin.run` back into a :class:`Results`."""
+    """Read a results folder written by :func:`p2us_pin.run` back into a :class:`Results`.
+
+    A missing folder or metrics.json is a :class:`ConfigError`; an unreadable, truncated or corrupted
+    file (metrics.json, config.toml, a time series) a :class:`~p2us_pin.core.errors.FileError`
+    naming it.
+    """
     d = Path(directory)
     mpath = d / "metrics.json"
-    if not mpath.is_file():
-        raise ConfigError(f"{d}: not a results folder (no metrics.json); run `p2us-pin run CONFIG --out {d}` first")
-    metrics = json.loads(mpath.read_text())
+    if not is_file(mpath, "read the results folder"):
+        raise ConfigError(f"{show_path(d)}: not a results folder (no metrics.json); run `p2us-pin run CONFIG "
+                          f"--out {show_path(d)}` first")
+    metrics = read_json(mpath, "metrics.json")
+    runs = metrics.get("runs", {}) if isinstance(metrics, dict) else None
+    if not isinstance(runs, dict):
+        raise FileError(f"cannot read {show_path(mpath)}: not a p2us-pin metrics table (no 'runs' table); "
+                        "the file is corrupted")
     cpath = d / "config.toml"
-    config = tomllib.loads(cpath.read_text()) if cpath.is_file() else {}
+    config = _check_config(cpath, read_toml_text(cpath, "config.toml")) if is_file(cpath) else {}
     logs = {}
-    for label, run in metrics.get("runs", {}).items():
-        f = d / run["file"]
-        if not f.is_file():
-            raise ConfigError(f"{d}: time series of '{label}' is missing ({run['file']})")
+    for label, run in runs.items():
+        name = run.get("file") if isinstance(run, dict) else None
+        if not isinstance(name, str) or Path(name).name != name or not name:
+            raise FileError(f"cannot read {show_path(mpath)}: runs.{label} names no time-series file in the folder; "
+                            "the file is corrupted")
+        f = d / name
+        if not is_file(f):
+            raise ConfigError(f"{show_path(d)}: time series of '{label}' is missing ({name})")
         logs[label] = read_timeseries(f, run)
-    table = (d / "table.txt").read_text() if (d / "table.txt").is_file() else ""
-    files = sorted(p.name for p in d.iterdir() if p.is_file())
+    table = read_text(d / "table.txt", "table.txt") if is_file(d / "table.txt") else ""
+    with file_errors(d, "list the results folder"):
+        files = sorted(p.name for p in d.iterdir() if p.is_file())
     return Results(config=config, metrics=metrics, logs=logs, out=d, table=table, files=files)

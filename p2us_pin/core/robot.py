@@ -36,6 +36,7 @@ from scipy.linalg import lapack
 
 from .constraints import PointContact, RevoluteLoop, RollingWheel
 from .errors import AssemblyError, SingularityError, UnreachableError
+from .mobility import FREE_BASE_JOINTS, check_actuation
 from .terms import FullTerms, ReducedTerms
 from .urdf_io import LoopSpec, URDFDescription
 
@@ -186,6 +187,11 @@ class Robot:
         self.task_joint: int = m.frames[fid].parentJoint
         self.task_placement: pin.SE3 = m.frames[fid].placement
         self.nx = 3 if self.task_type == "position" else 6
+        # --- mobility and the actuation rule (p2us_pin.core.mobility) --------------------------
+        #: degrees of freedom of the mechanism: nv - generic rank of the always-active constraint rows
+        self.mobility = self.nv - self._generic_rank()
+        check_actuation(desc.path, self.mobility, self.actuated_joints, contacts=bool(self.contacts),
+                        rolling=bool(desc.rolling), free_base=self._has_free_base())
         # --- independent coordinates ----------------------------------------------------------
         self.idx_vi = self._choose_independent(desc.independent)
         self.ni = len(self.idx_vi)
@@ -240,6 +246,37 @@ class Robot:
         _, _, piv = qr(Jc[:, order], pivoting=True, mode="economic")
         dep = np.sort(order[piv[:rank]])
         return np.setdiff1d(np.arange(self.nv), dep)
+
+    def _generic_rank(self, trials: int = 3, seed: int = 0) -> int:
+        """Rank of the always-active constraint Jacobian: the largest over the neutral configuration
+        and ``trials`` seeded perturbations of it (0.2 rad / m), so that a singular neutral pose does
+        not lower it."""
+        if self.nc == 0:
+            return 0
+        m = self.model
+        rng = np.random.default_rng(seed)
+        q0 = pin.neutral(m)
+        best = 0
+        for k in range(trials + 1):
+            q = q0 if k == 0 else pin.integrate(m, q0, 0.2 * rng.standard_normal(self.nv))
+            try:
+                pin.computeJointJacobians(m, self.data, q)
+                Jc = self._jacobians_from_data(False)[0]
+            except ValueError:  # a constraint undefined there (a wheel lying flat)
+                continue
+            if np.all(np.isfinite(Jc)):
+                best = max(best, int(np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max()))))
+        return best
+
+    def _has_free_base(self) -> bool:
+        """A floating or planar joint whose subtree no loop constrains (see :mod:`p2us_pin.core.mobility`)."""
+        m = self.model
+        ends = set(int(j) for j in self._end_joint) | {int(c.joint1) for c in self.constraints if hasattr(c, "joint1")} \
+            | {int(c.joint2) for c in self.constraints if hasattr(c, "joint2")}
+        for j in range(1, m.njoints):
+            if m.joints[j].shortname() in FREE_BASE_JOINTS and not any(j in m.supports[e] for e in ends):
+                return True
+        return False
 
     # ---------------------------------------------------------------------------------------------
     def _end(self, link: str, placement: pin.SE3) -> LoopEnd:

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .errors import ConfigError
+
 #: trace colours per log (RGB hex), cycled
 PALETTE = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)
 #: URDF cylinders are along z, meshcat/three.js cylinders along y: rotate +90 deg about x
@@ -134,8 +136,24 @@ def _nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.where(better, prev, idx)
 
 
+#: frame rates a scene accepts [frames per second]
+FPS_RANGE = (1, 120)
+
+
+def check_fps(fps) -> int:
+    """The frame rate as an int; :class:`ConfigError` unless it is an integer in :data:`FPS_RANGE`."""
+    lo, hi = FPS_RANGE
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not lo <= fps <= hi:
+        raise ConfigError(f"scene frame rate fps = {fps!r}: must be a whole number of frames per second from {lo} "
+                          f"to {hi}")
+    return int(fps)
+
+
 def frame_times(duration: float, fps: int) -> np.ndarray:
     """Frame times k / fps, k = 0 .. floor(duration fps)."""
+    fps = check_fps(fps)
+    if not np.isfinite(duration) or duration < 0:
+        raise ConfigError(f"scene: the logs span {duration} s; a scene needs a finite, non-negative duration")
     n = int(np.floor(duration * fps + 1e-9))
     return np.arange(n + 1) / float(fps)
 
@@ -178,6 +196,11 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     spacing = spacing or footprint(robot, gm)
     labels = list(logs) or [robot.name]
     n = len(labels)
+    for label, lg in logs.items():  # a log of another robot (or a corrupted one) cannot be drawn
+        q = np.asarray(lg.q)
+        if q.ndim != 2 or q.shape[1] != robot.nq or len(q) != len(lg.t):
+            raise ConfigError(f"scene: the log of '{label}' has configurations of shape {q.shape}, robot "
+                              f"'{robot.name}' needs ({len(lg.t)}, {robot.nq}); it is not a log of this robot")
     T_end = max((float(lg.t[-1]) for lg in logs.values() if len(lg.t)), default=0.0)
     times = frame_times(T_end, fps)
     anim = Animation(default_framerate=fps)

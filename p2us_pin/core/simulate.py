@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from .budget import check_values
 from .errors import SimulationDiverged
 from .robot import Robot
 
@@ -141,6 +142,13 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     return log
 
 
+def log_values(robot: Robot, n_steps: float, n_states: int = 0, n_commands: int = 0) -> float:
+    """float64 values of the log of ``n_steps`` steps: t, q, v, efforts, disturbance, residual,
+    reference (task and actuated), task position, energies, and actuator states and commands."""
+    per = 1 + robot.nq + robot.nv + 4 * robot.na + 2 * robot.nx + 4 + n_states + n_commands
+    return (float(n_steps) + 1.0) * per
+
+
 def simulate(
     robot: Robot,
     controller: Callable | None = None,
@@ -178,8 +186,10 @@ def simulate(
 
     if integrator not in ("rk4", "semi_implicit"):
         raise ValueError(f"integrator '{integrator}': use 'rk4' or 'semi_implicit'")
-    if dt <= 0 or duration <= 0:
-        raise ValueError("dt and duration must be positive")
+    if not (dt > 0 and duration > 0 and np.isfinite(dt) and np.isfinite(duration)):
+        raise ValueError(f"dt and duration must be positive and finite (got dt = {dt}, duration = {duration})")
+    check_values(log_values(robot, duration / dt), f"the simulation log ({duration / dt:.3g} steps of dt = {dt:g} s)",
+                 "use a larger dt or a shorter duration")
     m = robot.model
     nominal = nominal or robot
     n = int(round(duration / dt))

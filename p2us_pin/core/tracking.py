@@ -26,12 +26,14 @@ import numpy as np
 from pydantic import Field, create_model, model_validator
 
 from . import registry
+from .budget import check_values
 from .config.base import did_you_mean, resolve_urdf, short
 from .config.sections import (ComparisonSection, ControllerSection, DisturbanceSection, OutputsSection,
                               RobotSection, ScenarioFile, SimulationSection, StudySection)
 from .errors import ConfigError, P2usError, SimulationDiverged
 from .kinds import Prepared, ScenarioKind
 from .pipeline import RunSpec
+from .references import DRAWN_PER_SECOND
 from .results import Results, safe_label
 
 SIM_DEFAULTS = {"duration": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"}
@@ -169,6 +171,18 @@ def check_reference(cfg, nominal) -> None:
         raise ConfigError(f"reference.start = {cfg.reference.start}: {exc}") from None
 
 
+def check_run_size(cfg, nominal) -> None:
+    """One run's simulation log and reference grid within the memory budget (:mod:`p2us_pin.core.budget`)."""
+    from .simulate import log_values
+    from .trajectory import ActuatedReference
+
+    steps = cfg.simulation.duration / cfg.simulation.dt
+    n = log_values(nominal, steps) + ActuatedReference.grid_values(nominal, steps)
+    check_values(n, f"simulation: one run of {steps:.3g} steps on robot '{nominal.name}' (log and reference grid, "
+                    f"{n / (steps + 1):.0f} values per step)",
+                 "use a larger simulation.dt or a shorter simulation.duration")
+
+
 def plan(cfg, nominal, progress: bool = False):
     """(PlanResult, summary dict) of the config's reference on the nominal model."""
     from .progress import busy
@@ -285,12 +299,16 @@ class TrackingKind(ScenarioKind):
 
     # -- prepare: plan once, one spec per controller (x level x seed of a study)
     def prepare(self, cfg, progress: bool = False) -> Prepared:
+        from .references import require_feasible
+
         nominal = build_nominal(cfg)
         check_reference(cfg, nominal)
+        check_run_size(cfg, nominal)
         for i, c in enumerate(cfg.controllers):  # bad gains are reported before anything runs
             build_controller(c, nominal.na, i)
         build_disturbance(cfg.disturbance, nominal.na)
         plan_res, summary = plan(cfg, nominal, progress)
+        require_feasible(plan_res, cfg.reference.kind)  # an infeasible path is rejected before any run
         traj = {"points": summary["points"], "times": summary["times"]}
         conf = cfg.to_dict()
         plugins = self.plugins(cfg)
@@ -399,7 +417,7 @@ def study_aggregate(cfg, records: list[dict]) -> dict:
 
 def scene_extras(cfg, traj, plan) -> dict:
     """Reference path samples and obstacles, for plots and the 3-D scene."""
-    n = max(50, int(cfg.reference.duration * 50))
+    n = max(50, int(cfg.reference.duration * DRAWN_PER_SECOND))
     ts = np.linspace(0.0, cfg.reference.duration, n)
     path = np.array([np.asarray(traj.x(t), float).reshape(-1) for t in ts])
     return {"reference": path, "reference_t": ts,

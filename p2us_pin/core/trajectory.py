@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .budget import check_values
 from .errors import UnreachableError
 from .simulate import Reference
 
@@ -116,10 +117,20 @@ class ActuatedReference:
         self._grid = None
         if dt is not None:
             duration = traj.times[-1] if duration is None else duration
+            check_values(self.grid_values(robot, duration / dt), f"the reference grid ({duration / dt:.3g} steps of dt)",
+                         "use a larger dt or a shorter duration")
             n = int(round(duration / dt))
             t = np.arange(n + 1) * dt
             X, Xd, Xdd = traj.x(t), traj.xd(t), traj.xdd(t)
             self._grid = (dt, n, X, Xd, Xdd, *actuated_kinematics(robot, X, Xd, Xdd))
+
+    @staticmethod
+    def grid_values(robot, n_steps: float) -> float:
+        """Peak float64 values of the grid of ``n_steps`` steps: task samples and derivatives, their
+        actuated images, and the transient batch of finite-difference IK poses (for p2us this gives
+        261 per step; tracemalloc measured a peak of 255)."""
+        per = (2 * robot.nx + 3) * (robot.nq + robot.nx) + 6 * (robot.nx + robot.na)
+        return (float(n_steps) + 1.0) * per
 
     def __call__(self, t: float) -> Reference:
         if self._grid is not None:

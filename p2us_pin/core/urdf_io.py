@@ -36,7 +36,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import ActuationError, InertiaError, LoopError, URDFError
+from .errors import ActuationError, LoopError, URDFError
+from .files import is_file, read_text
+from .urdf_checks import check_inertials, check_joints, check_moving_inertia, check_unique, urdfdom_errors
 
 BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5")
 ERD_PREFIX = "example-robot-data:"
@@ -45,8 +47,6 @@ ERD_ROBOTS = {
     "ur5": "ur_description/urdf/ur5_robot.urdf",
     "panda": "panda_description/urdf/panda.urdf",
     "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
-    "kinova": "kinova_description/robots/kinova.urdf",
-    "z1": "z1_description/urdf/z1.urdf",
 }
 
 
@@ -146,7 +146,7 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
         path = bundled_dir() / f"{s}.urdf"
         return path, [str(path.parent)]
     path = Path(s).expanduser()
-    if not path.is_file():
+    if not is_file(path, "read URDF"):
         hint = f" (bundled robots: {', '.join(BUNDLED)})" if os.sep not in s and not s.endswith(".urdf") else ""
         raise URDFError(f"URDF file not found: {s}{hint}")
     return path.resolve(), [str(path.resolve().parent)]
@@ -190,6 +190,31 @@ def _origin(el: ET.Element | None) -> pin.SE3:
     return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
 
 
+def _check_tree(path: Path, root: ET.Element) -> None:
+    """The joints form a tree: no link is the child of two joints or of itself, no cycle (urdfdom
+    builds a wrong model, or fails obscurely, on these)."""
+    parent: dict[str, tuple[str, str]] = {}
+    for j in root.findall("joint"):
+        c, p = j.find("child"), j.find("parent")
+        if c is None or p is None:
+            continue
+        cl, pl, jn = c.get("link"), p.get("link"), j.get("name")
+        if cl == pl:
+            raise URDFError(f"{path}: joint '{jn}' has link '{cl}' as both parent and child")
+        if cl in parent:
+            raise URDFError(f"{path}: link '{cl}' is the child of two joints ('{parent[cl][1]}' and '{jn}'); a URDF "
+                            "is a tree: close the second connection with a <loop> (see docs/urdf_extensions.md)")
+        parent[cl] = (pl, jn)
+    for start in parent:
+        seen, cur = set(), start
+        while cur in parent:
+            if cur in seen:
+                raise URDFError(f"{path}: the joints form a cycle through link '{cur}'; a URDF is a tree: close "
+                                "loops with <loop> (see docs/urdf_extensions.md)")
+            seen.add(cur)
+            cur = parent[cur][0]
+
+
 def _did_you_mean(word: str, options) -> str:
     close = difflib.get_close_matches(word, list(options), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
@@ -199,16 +224,18 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
     """Read a URDF (with the loop / actuation / task extensions) into a Pinocchio model.
 
     Raises :class:`URDFError` (with urdfdom's own message), :class:`LoopError`,
-    :class:`ActuationError` or :class:`InertiaError`.
+    :class:`ActuationError` or :class:`InertiaError`: the checks of :mod:`p2us_pin.core.urdf_checks`
+    (finite numbers, physical inertias, non-zero axes, ordered limits, unique constraints) run here.
     """
     path, package_dirs = resolve_urdf(name_or_path)
-    text = path.read_text(errors="replace")
+    text = read_text(path, "URDF")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
         raise URDFError(f"{path}: malformed XML: {exc}") from None
     if root.tag != "robot":
         raise URDFError(f"{path}: root element is <{root.tag}>, a URDF needs <robot>")
+    _check_tree(path, root)
     with _capture_stderr() as err:
         try:
             model = pin.buildModelFromXML(text)
@@ -218,6 +245,12 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
     if failed is not None:
         detail = " ".join(line.strip() for line in err[0].splitlines() if line.strip())
         raise URDFError(f"{path}: not a valid URDF: {detail or failed}") from None
+    complaints = urdfdom_errors(err[0])
+    if complaints:  # urdfdom built a model anyway, with the element it could not parse zeroed
+        raise URDFError(f"{path}: {'; '.join(complaints)}")
+    check_joints(path, root)
+    check_inertials(path, root)
+    check_unique(path, root)
 
     links = {el.get("name") for el in root.findall("link")}
     joints = {el.get("name"): el for el in root.findall("joint")}
@@ -328,26 +361,6 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
         if task_type not in ("position", "pose"):
             raise URDFError(f"{path}: task_frame type '{task_type}'; use 'position' or 'pose'")
 
-    _check_inertias(path, model, root)
+    check_moving_inertia(path, model, root)
     return URDFDescription(path, model, loops, actuated, task_link, task_type, package_dirs, root.get("name", ""),
                            contacts, rolling, independent)
-
-
-def _check_inertias(path: Path, model: pin.Model, root: ET.Element) -> None:
-    """Every moving joint must move some inertia: a joint whose whole subtree is massless makes M
-    singular (Pinocchio silently gives a link without ``<inertial>`` zero mass). Massless
-    intermediate links (e.g. a planar base built from prismatic joints) are fine."""
-    child_of = {j.get("name"): j.find("child").get("link") for j in root.findall("joint") if j.find("child") is not None}
-    has = np.array([model.inertias[j].mass > 0.0 or np.trace(model.inertias[j].inertia) > 0.0
-                    for j in range(model.njoints)])
-    sub = has.copy()
-    for j in range(model.njoints - 1, 0, -1):  # children have larger indices than parents
-        if sub[j]:
-            sub[model.parents[j]] = True
-    for jid in range(1, model.njoints):
-        if model.joints[jid].nv and not sub[jid]:
-            link = child_of.get(model.names[jid], "?")
-            raise InertiaError(
-                f"{path}: link '{link}' on moving joint '{model.names[jid]}' has no inertia (nor does anything it "
-                "carries); add an <inertial> element with a positive mass (and inertia)"
-            )

@@ -9,6 +9,10 @@ import numpy as np
 from .errors import P2usError
 from .robot import Robot
 
+#: peak float64 values :func:`workspace_check` allocates per checked pose (an upper estimate for up to
+#: six actuators: measured 42 for p2us, 86 for the 6-leg Stewart platform); see :mod:`p2us_pin.core.budget`
+VALUES_PER_POSE = 100
+
 
 @dataclass
 class WorkspaceCheck:

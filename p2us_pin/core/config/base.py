@@ -5,12 +5,18 @@ Every scenario file is TOML validated into a pydantic v2 model. Every problem is
 (``controllers[1].gains.lam``), the bad value and what is allowed; an unknown key gets a
 did-you-mean suggestion at every level, including inside the tables of a discriminated union
 (a table with a ``kind`` key whose allowed keys depend on that kind).
+
+Numbers are strict on every table built on :class:`Strict` (the core's and every family's): NaN and
++-inf are rejected wherever a float is expected (also inside lists and dicts, e.g. gains), and the
+loader validates in pydantic's strict mode, so a string is never coerced into a number (``dt =
+"0.001"`` is an error) and a bool is not a number.
 """
 
 from __future__ import annotations
 
 import difflib
 import os
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Union, get_args, get_origin
@@ -18,12 +24,13 @@ from typing import Annotated, Any, Union, get_args, get_origin
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ..errors import ConfigError
+from ..files import file_errors, is_file, show_path
 
 
 class Strict(BaseModel):
-    """Base of every table: unknown keys are errors; values are type-checked."""
+    """Base of every table: unknown keys are errors; values are type-checked; floats are finite."""
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=False)
+    model_config = ConfigDict(extra="forbid", validate_assignment=False, allow_inf_nan=False)
 
 
 def did_you_mean(word: str, options) -> str:
@@ -111,6 +118,43 @@ def short(value: Any, n: int = 60) -> str:
     return s if len(s) <= n else s[: n - 3] + "..."
 
 
+#: location parts pydantic adds for the members of a union (``float``, ``list[float]``, ``function-after[...]``)
+_SCHEMA_LABEL = re.compile(r"^(float|int|str|bool|none|[a-z-]+\[.*\]|function-.*)$")
+
+#: pydantic error types whose text is replaced by ours (clearer, and says what to write)
+_MESSAGES = {
+    "finite_number": "must be a finite number (NaN and inf are not allowed)",
+    "float_type": "must be a number",
+    "int_type": "must be an integer",
+    "bool_type": "must be true or false",
+    "string_type": "must be a string",
+}
+
+
+def _clean_loc(loc) -> list:
+    return [p for p in loc if not (isinstance(p, str) and _SCHEMA_LABEL.match(p))]
+
+
+def _first_error(exc: ValidationError) -> dict:
+    """The most specific of pydantic's errors: for a value that matches no member of a union (a gain
+    that is neither a number nor a list of numbers), the error that got deepest into the value."""
+    errs = exc.errors(include_url=False)
+    depth = [len(_clean_loc(e["loc"])) for e in errs]
+    return errs[max(range(len(errs)), key=lambda i: (depth[i], -i))]
+
+
+def _message(err: dict) -> str:
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        return msg[len("Value error, "):]
+    inp = err.get("input")
+    if err["type"] in ("float_type", "int_type") and isinstance(inp, str):
+        return f"{_MESSAGES[err['type']]}, not a string (write it without quotes)"
+    if err["type"] in ("float_type", "int_type", "string_type") and isinstance(inp, bool):
+        return f"{_MESSAGES[err['type']]}, not true/false"
+    return _MESSAGES.get(err["type"], msg)
+
+
 def validation_message(exc: ValidationError, scenario_tags=(), union_fields: dict | None = None) -> str:
     """One line from pydantic's first error: key path, value, reason.
 
@@ -118,17 +162,15 @@ def validation_message(exc: ValidationError, scenario_tags=(), union_fields: dic
     kinds, first element) and ``union_fields`` (``{field name: tags}`` of union-valued tables such
     as ``reference``) are dropped from the printed key path.
     """
-    err = exc.errors(include_url=False)[0]
-    loc = [p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-"))]
+    err = _first_error(exc)
+    loc = _clean_loc(err["loc"])
     if loc and isinstance(loc[0], str) and loc[0] in scenario_tags:
         loc = loc[1:]
     union_fields = union_fields or {}
     loc = [p for i, p in enumerate(loc)
            if not (i > 0 and isinstance(p, str) and p in union_fields.get(str(loc[i - 1]), ()))]
     path = fmt_path(loc)
-    msg = err["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+    msg = _message(err)
     if err["type"] == "missing":
         return f"{path}: required key is missing"
     inp = err.get("input")
@@ -138,20 +180,22 @@ def validation_message(exc: ValidationError, scenario_tags=(), union_fields: dic
 
 
 def read_toml(path: str | os.PathLike) -> dict:
-    """Parse a TOML file; syntax errors become one-line ConfigErrors with line and column."""
+    """Parse a TOML file; syntax errors become one-line ConfigErrors with line and column, an
+    unreadable or binary file a :class:`~p2us_pin.core.errors.FileError` naming the path."""
     from .bundled import bundled_config_path
 
     p = Path(path)
-    if not p.is_file():
+    if not is_file(p, "read config file"):
         hint = ""
         if not p.suffix and bundled_config_path(str(path)) is not None:
             hint = f" (a bundled config of that name exists: {bundled_config_path(str(path))})"
-        raise ConfigError(f"config file not found: {path}{hint}")
-    try:
+        raise ConfigError(f"config file not found: {show_path(path)}{hint}")
+    with file_errors(p, "read config file"):
         with open(p, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: TOML syntax error: {exc}") from None
+            try:
+                return tomllib.load(fh)
+            except tomllib.TOMLDecodeError as exc:
+                raise ConfigError(f"{p.name}: TOML syntax error: {exc}") from None
 
 
 def resolve_urdf(urdf: str, base: Path | None) -> str:
@@ -164,7 +208,7 @@ def resolve_urdf(urdf: str, base: Path | None) -> str:
     p = Path(urdf).expanduser()
     if not p.is_absolute() and base is not None:
         p = base / p
-    if not p.is_file():
+    if not is_file(p, "read robot.urdf"):
         raise ConfigError(f"robot.urdf = {urdf!r}: file not found (looked for {p}); use a path relative to the "
                           f"config file, a bundled name ({', '.join(BUNDLED)}) or {ERD_PREFIX}NAME")
     return str(p.resolve())
@@ -175,6 +219,6 @@ def resolve_path(value: str, base: Path | None, key: str, must_exist: bool = Tru
     p = Path(str(value)).expanduser()
     if not p.is_absolute() and base is not None:
         p = base / p
-    if must_exist and not p.is_file():
+    if must_exist and not is_file(p, f"read {key}"):
         raise ConfigError(f"{key} = {value!r}: file not found (looked for {p})")
     return str(p.resolve())

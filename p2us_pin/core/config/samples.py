@@ -7,17 +7,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
+from ..files import is_file, read_text
 
 
 def read_samples(path: Path) -> tuple[list[list[float]], list[float]]:
     """(points, times) from a CSV of rows ``t, x, y, z`` (s, m); an optional header line is skipped.
 
-    Raises :class:`ConfigError` naming the file for an unreadable file or malformed rows.
+    Raises :class:`ConfigError` naming the file for malformed rows or non-finite numbers, and
+    :class:`~p2us_pin.core.errors.FileError` for an unreadable or binary file.
     """
-    try:
-        lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    except OSError as exc:
-        raise ConfigError(f"reference.file = {str(path)!r}: cannot read it ({exc.strerror})") from None
+    text = read_text(path, "reference.file")
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     try:
         float(lines[0].split(",")[0])
     except (ValueError, IndexError):
@@ -29,6 +29,11 @@ def read_samples(path: Path) -> tuple[list[list[float]], list[float]]:
     if A.ndim != 2 or A.shape[1] != 4 or len(A) < 2:
         raise ConfigError(f"reference.file = {str(path)!r}: need at least 2 rows of 4 columns t, x, y, z; "
                           f"got shape {A.shape}")
+    bad = ~np.all(np.isfinite(A), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ConfigError(f"reference.file = {str(path)!r}: data row {i + 1} = {lines[i].strip()!r} is not finite "
+                          "(NaN and inf are not allowed)")
     return A[:, 1:].tolist(), (A[:, 0] - A[0, 0]).tolist()
 
 
@@ -47,7 +52,7 @@ def expand_file_reference(raw: dict, base: Path | None) -> dict:
     p = Path(str(ref["file"])).expanduser()
     if not p.is_absolute() and base is not None:
         p = base / p
-    if not p.is_file():
+    if not is_file(p, "read reference.file"):
         raise ConfigError(f"reference.file = {ref['file']!r}: file not found (looked for {p})")
     points, times = read_samples(p)
     ref.update(kind="spline", points=points, times=times, file=str(p.resolve()))

@@ -9,17 +9,24 @@
 from __future__ import annotations
 
 import math
-from typing import Literal, Union
+from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
 
+from ..budget import check_values
 from .base import Strict
+
+#: values logged per simulation step by the smallest possible robot (t, q, v, an actuator's effort
+#: and disturbance, residual, energies): the config-level lower bound of the log size; the exact
+#: size, from the robot, is checked again before the run (see :func:`p2us_pin.core.simulate.log_values`)
+MIN_LOG_VALUES_PER_STEP = 8
 
 
 class ScenarioSection(Strict):
     """``[scenario]``: identity of the run."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$", description="folder-safe name (results/<name>-<timestamp>)")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=100,
+                      description="folder-safe name (results/<name>-<timestamp>)")
     description: str = ""
     seed: int = Field(default=0, ge=0, description="master seed, recorded in the outputs")
     kind: str = Field(default="tracking", description="scenario kind (a registered name, see `p2us-pin list`)")
@@ -97,6 +104,10 @@ class SimulationSection(Strict):
             raise ValueError(f"control_dt = {self.control_dt} must be a positive multiple of dt = {self.dt}")
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
+        steps = self.duration / self.dt
+        check_values(steps * MIN_LOG_VALUES_PER_STEP,
+                     f"the simulation log ({steps:.3g} steps of dt, at least {MIN_LOG_VALUES_PER_STEP} values each)",
+                     "use a larger dt or a shorter duration")
         return self
 
 
@@ -105,7 +116,7 @@ class StudySection(Strict):
 
     kind: Literal["uncertainty_sweep"] = "uncertainty_sweep"
     levels: list[float] = Field(min_length=1)
-    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    seeds: list[Annotated[int, Field(ge=0)]] = Field(default_factory=lambda: [0], min_length=1)
 
     @field_validator("levels")
     @classmethod

@@ -22,16 +22,17 @@ import time
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ...core import registry
+from ...core.budget import check_values
 from ...core.config.base import Strict
 from ...core.harmony import harmony_search
-from ...core.references import (PlanResult, ReferenceBase, check_ends, check_trajectory, common,
+from ...core.references import (PlanResult, ReferenceBase, check_ends, check_ends_clear, check_trajectory, common,
                                 obstacle_terms, path_length)
 from ...core.references import plan as _plan_any
 from ...core.trajectory import TaskTrajectory
-from ...core.workspace import workspace_check
+from ...core.workspace import VALUES_PER_POSE, workspace_check
 
 PENALTY = 100.0
 HSA_DEFAULTS = {"hms": 30, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.01, "bandwidth_min": None,
@@ -50,6 +51,18 @@ class HSASection(Strict):
     iterations: int = Field(default=3000, ge=1)
     seed: int | None = Field(default=None, ge=0, description="HSA seed (None: the scenario's master seed)")
 
+    @field_validator("iterations")
+    @classmethod
+    def _history(cls, v: int) -> int:
+        check_values(v + 1, f"the planner's history ({v} iterations, one value each)", "use fewer iterations")
+        return v
+
+    @field_validator("hms")
+    @classmethod
+    def _memory(cls, v: int) -> int:
+        check_values(v * 3 * 20, f"the harmony memory ({v} harmonies of up to 20 points)", "use a smaller hms")
+        return v
+
     @model_validator(mode="after")
     def _bw(self) -> "HSASection":
         if self.bandwidth_min is not None and self.bandwidth_min > self.bandwidth:
@@ -66,6 +79,13 @@ class HSAReference(ReferenceBase):
     box_pad: float = Field(default=0.03, ge=0.0, description="m, search box padding around start/goal/obstacles")
     hsa: HSASection = Field(default_factory=HSASection)
 
+    @field_validator("n_samples")
+    @classmethod
+    def _samples(cls, v: int) -> int:
+        check_values(v * VALUES_PER_POSE, f"each path evaluation ({v} samples, ~{VALUES_PER_POSE} values each)",
+                     "use fewer samples")
+        return v
+
     @model_validator(mode="after")
     def _ends(self) -> "HSAReference":
         for key in ("start", "goal"):
@@ -81,6 +101,7 @@ def plan_hsa(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
     start, goal, T, dims = c["start"], c["goal"], c["T"], c["dims"]
     margin, alpha, beta, cond_max, obstacles = c["margin"], c["alpha"], c["beta"], c["cond_max"], c["obstacles"]
     check_ends(robot, start, goal, cond_max)
+    check_ends_clear(c)
     n = int(ref.n_points)
     n_samples = int(ref.n_samples)
     hsa = {**HSA_DEFAULTS, **ref.hsa.model_dump()}

@@ -1,0 +1,115 @@
+"""Reading user files and creating output folders: the one error path for OS and file errors.
+
+Every file a user hands to p2us-pin (scenario TOML, CSV reference, trajectory ``.npz``, the files of
+a results folder) is read, and every output folder created, through these functions. A failure is
+one :class:`~p2us_pin.core.errors.FileError` line, ``cannot <action> <path>: <reason>``, with the
+operating system's reason (permission denied, not a directory, file name too long, no space left)
+or the decoder's (not UTF-8 text, not an npz archive, truncated, invalid JSON at line L), never a
+traceback. Long paths are shortened in messages (:func:`show_path`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tomllib
+import zipfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FileError, P2usError
+
+#: paths longer than this are shortened in messages (head ... tail)
+SHOW_PATH_CHARS = 160
+
+
+def show_path(path) -> str:
+    """A path for a one-line message: as given, or its head and tail around '...' when very long."""
+    s = str(path)
+    return s if len(s) <= SHOW_PATH_CHARS else f"{s[:80]}...{s[-60:]} ({len(s)} characters)"
+
+
+def reason(exc: BaseException) -> str:
+    """Why reading or writing failed, in words (one line)."""
+    if isinstance(exc, UnicodeDecodeError):
+        return f"not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); is it a binary file?"
+    if isinstance(exc, json.JSONDecodeError):
+        return f"invalid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno}); the file is corrupted"
+    if isinstance(exc, tomllib.TOMLDecodeError):
+        return f"invalid TOML ({exc}); the file is corrupted"
+    if isinstance(exc, (zipfile.BadZipFile, zlib.error)):
+        return f"not a readable npz archive ({exc}); the file is truncated or corrupted"
+    if isinstance(exc, EOFError):
+        return "the file is empty or truncated"
+    if isinstance(exc, OSError):
+        return (exc.strerror or str(exc) or type(exc).__name__).rstrip(".")
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text[:200]
+
+
+#: exceptions that mean "this file cannot be read / written as asked" (not a bug of ours)
+FILE_EXCEPTIONS = (OSError, UnicodeDecodeError, ValueError, EOFError, zipfile.BadZipFile, zlib.error, KeyError)
+
+
+@contextlib.contextmanager
+def file_errors(path, action: str):
+    """Turn an OS or decoding failure inside the block into ``FileError('cannot <action> <path>: <reason>')``.
+
+    Errors of our own (:class:`P2usError`) pass through unchanged.
+    """
+    try:
+        yield
+    except P2usError:
+        raise
+    except FILE_EXCEPTIONS as exc:
+        raise FileError(f"cannot {action} {show_path(path)}: {reason(exc)}") from None
+
+
+def is_file(path, action: str = "read") -> bool:
+    """``Path(path).is_file()``, with a path the OS refuses to look at (too long, a loop of links)
+    reported as a FileError instead of an OSError."""
+    with file_errors(path, action):
+        return Path(path).expanduser().is_file()
+
+
+def read_text(path, what: str = "file") -> str:
+    """The UTF-8 text of a file."""
+    with file_errors(path, f"read {what}"):
+        return Path(path).read_text(encoding="utf-8")
+
+
+def read_json(path, what: str = "JSON file"):
+    """A JSON document (NaN/Infinity literals allowed, as Python's json writes them)."""
+    with file_errors(path, f"read {what}"):
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def read_toml_text(path, what: str = "TOML file") -> dict:
+    """A TOML document (syntax errors included in the one-line reason)."""
+    with file_errors(path, f"read {what}"):
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+
+
+def read_npz(path, what: str = "npz file") -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` archive, loaded now (object arrays refused: no pickle is executed)."""
+    with file_errors(path, f"read {what}"):
+        with np.load(Path(path), allow_pickle=False) as z:
+            if not hasattr(z, "files"):
+                raise ValueError("a single .npy array, not an npz archive")
+            return {k: np.asarray(z[k]) for k in z.files}
+
+
+def ensure_dir(path, what: str = "output folder") -> Path:
+    """Create ``path`` (and its parents) if needed and check that files can be written in it."""
+    p = Path(path)
+    with file_errors(p, f"create {what}"):
+        if p.exists() and not p.is_dir():
+            raise OSError(20, "it exists and is not a folder")
+        p.mkdir(parents=True, exist_ok=True)
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise OSError(13, "Permission denied (the folder is not writable)")
+    return p
