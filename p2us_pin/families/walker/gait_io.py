@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ...core.errors import ConfigError
+from ...core.errors import ConfigError, FileError
+from ...core.files import file_errors, read_npz
 from ...core.results import jsonable
 
 
@@ -71,6 +73,8 @@ def get(cfg: dict, key: str, default=None, kind=None, lo=None, hi=None, choices=
         if isinstance(val, bool) or not isinstance(val, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {val!r}")
         val = float(val)
+        if not math.isfinite(val):
+            raise ConfigError(f"{key}: must be a finite number (NaN and inf are not allowed), got {val!r}")
     elif kind is int:
         if isinstance(val, bool) or not isinstance(val, int):
             raise ConfigError(f"{key}: expected an integer, got {val!r}")
@@ -241,20 +245,27 @@ def save_trajectory(path, tr, w, model):
 
 
 def load_trajectory(path):
-    """Inverse of :func:`save_trajectory`: list of per-domain dicts."""
-    z = np.load(path)
+    """Inverse of :func:`save_trajectory`: list of per-domain dicts. An unreadable, empty or
+    corrupted file is a one-line :class:`~p2us_pin.core.errors.FileError` naming it."""
+    z = read_npz(path, "trajectory")
     doms = {}
-    for key in z.files:
-        if not key.startswith("d"):
-            continue
-        head, rest = key.split("_", 1)
-        i = int(head[1:])
-        name, field = rest.split("_", 1)
-        d = doms.setdefault(i, {"name": name, "f": {}})
-        if field.startswith("f_"):
-            d["f"][field[2:]] = z[key]
-        else:
-            d[field] = z[key]
+    with file_errors(path, "read trajectory"):
+        for key in z:
+            if not key.startswith("d"):
+                continue
+            head, rest = key.split("_", 1)
+            i = int(head[1:])
+            name, field = rest.split("_", 1)
+            d = doms.setdefault(i, {"name": name, "f": {}})
+            if field.startswith("f_"):
+                d["f"][field[2:]] = z[key]
+            else:
+                d[field] = z[key]
+            if not (np.issubdtype(z[key].dtype, np.number) or z[key].dtype == bool):
+                raise ValueError(f"array '{key}' does not hold numbers")
+    if not doms:
+        raise FileError(f"cannot read trajectory {path}: no gait domains (arrays d0_...); not a trajectory.npz "
+                        "written by optimize-gait")
     return [doms[i] for i in sorted(doms)]
 
 
