@@ -139,7 +139,7 @@ def test_non_finite_loop_placement(tmp_path):
     ('<mass value="1"/><inertia ixx="1e-3" ixy="2e-3" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>', "not positive semi-definite"),
     ('<mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="3e-3"/>', "triangle inequality"),
     ('<mass value="nan"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>', "mass [nan] is not a float"),
-    ('<mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="nan" iyy="1e-3" iyz="0" izz="1e-3"/>', "finite"),
+    ('<mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="nan" iyy="1e-3" iyz="0" izz="1e-3"/>', "ixz is not a valid double"),
     ('<mass value="1"/><inertia ixx="1e-3" ixy="0" ixz="0" iyz="0" izz="1e-3"/>', "missing iyy"),
 ])
 def test_physically_invalid_inertias_are_rejected_when_read(tmp_path, inertial, expect):
