@@ -378,10 +378,16 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command. Exit codes: 0 success; 2 bad input, an unusable file or path, or a diverged
     run (``error: <one line>`` on stderr); 1 an internal error (one line on stderr naming the file
     that holds the traceback). No traceback is ever printed on the terminal."""
+    import warnings
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        # numerical warnings (overflow on absurd but finite input) are not messages for the terminal:
+        # what they signal is reported by the checks (non-finite states, unreachable poses) in one line
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return int(args.func(args) or 0)
     except P2usError as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2

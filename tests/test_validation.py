@@ -409,28 +409,35 @@ def test_sizes_over_the_memory_budget_are_rejected_at_validation(raw, expect):
 
 
 def test_budget_uses_the_robot_sizes_before_the_run_and_is_an_upper_bound(tmp_path, monkeypatch):
-    """The estimate of one run (simulation log + reference grid) bounds what it allocates (measured
-    with tracemalloc), and a run over the budget is refused before planning."""
+    """The per-step estimate of one run (simulation log + reference grid) bounds what a run allocates
+    per step (tracemalloc peak of a 1000-step run minus that of a 200-step run, per extra step), and
+    a run over the budget is refused before planning, with the robot's own sizes."""
     from p2us_pin.core.pipeline import execute
     from p2us_pin.core.simulate import log_values
     from p2us_pin.core.trajectory import ActuatedReference
 
-    raw = scenario(simulation={"duration": 0.5, "dt": 2e-4}, reference__duration=0.5, controllers=[{"name": "PD"}],
-                   disturbance={"kind": "none"})
-    cfg = validate_config(raw)
+    def raw_of(duration):
+        return scenario(simulation={"duration": duration, "dt": 5e-4}, reference__duration=duration,
+                        controllers=[{"name": "PD"}], disturbance={"kind": "none"})
+
+    def peak(duration):
+        cfg = validate_config(raw_of(duration))
+        tracemalloc.start()
+        execute(cfg, write=False)
+        out = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        return out
+
     robot = pp.load_robot("p2us")
-    steps = 0.5 / 2e-4
-    estimate = 8 * (log_values(robot, steps) + ActuatedReference.grid_values(robot, steps))
-    execute(validate_config(copy.deepcopy(raw)), write=False)  # warm-up: imports, caches
-    tracemalloc.start()
-    execute(cfg, write=False)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    assert peak < estimate < 3 * peak, (peak, estimate)
-    monkeypatch.setenv("P2US_PIN_MEMORY_GB", str(0.5 * estimate / 1e9))
-    rc, _, err = call(["run", str(write(tmp_path, raw)), "--quiet", "--out", str(tmp_path / "o")])
+    per_step = 8 * (log_values(robot, 0) + ActuatedReference.grid_values(robot, 0))  # bytes per step
+    execute(validate_config(raw_of(0.02)), write=False)  # warm-up: imports, caches
+    measured = (peak(0.5) - peak(0.1)) / (1000 - 200)
+    print(f"budget estimate {per_step:.0f} B/step, measured {measured:.0f} B/step")
+    assert measured < per_step < 2 * measured, (measured, per_step)
+    monkeypatch.setenv("P2US_PIN_MEMORY_GB", str(0.5 * per_step * 1000 / 1e9))
+    rc, _, err = call(["run", str(write(tmp_path, raw_of(0.5))), "--quiet", "--out", str(tmp_path / "o")])
     line = assert_one_line_error(rc, err)
-    assert "simulation: one run of 2.5e+03 steps on robot 'p2us'" in line and "P2US_PIN_MEMORY_GB" in line, line
+    assert "simulation: one run of 1e+03 steps on robot 'p2us'" in line and "P2US_PIN_MEMORY_GB" in line, line
     monkeypatch.setenv("P2US_PIN_MEMORY_GB", "-3")
     with pytest.raises(ConfigError, match="P2US_PIN_MEMORY_GB = '-3': must be a positive number"):
         check_values(1, "x")

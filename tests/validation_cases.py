@@ -7,6 +7,7 @@ import contextlib
 import io
 import json
 import math
+import warnings
 from pathlib import Path
 
 from p2us_pin.cli import main
@@ -102,12 +103,16 @@ FREE_BODY = """<joint name="free" type="floating"><parent link="world"/><child l
 def call(argv: list[str]) -> tuple[int, str, str]:
     """(exit code, stdout, stderr) of ``p2us-pin ARGV`` run in this process."""
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")  # what a terminal shows (pytest would capture it otherwise) ...
+        for quiet in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+            warnings.simplefilter("ignore", quiet)  # ... less what Python hides by default
         try:
             rc = main(argv)
         except SystemExit as exc:  # argparse
             rc = exc.code if isinstance(exc.code, int) else 2
-    return rc, out.getvalue(), err.getvalue()
+    shown = "".join(f"{x.category.__name__}: {x.message}\n" for x in w)
+    return rc, out.getvalue(), shown + err.getvalue()
 
 
 def assert_one_line_error(rc: int, err: str, code: int = 2) -> str:

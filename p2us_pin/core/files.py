@@ -97,10 +97,12 @@ def read_toml_text(path, what: str = "TOML file") -> dict:
 def read_npz(path, what: str = "npz file") -> dict[str, np.ndarray]:
     """Every array of an ``.npz`` archive, loaded now (object arrays refused: no pickle is executed)."""
     with file_errors(path, f"read {what}"):
-        with np.load(Path(path), allow_pickle=False) as z:
+        with open(path, "rb") as fh:  # our handle: closed even when numpy cannot parse the file
+            z = np.load(fh, allow_pickle=False)
             if not hasattr(z, "files"):
                 raise ValueError("a single .npy array, not an npz archive")
-            return {k: np.asarray(z[k]) for k in z.files}
+            with z:
+                return {k: np.asarray(z[k]) for k in z.files}
 
 
 def ensure_dir(path, what: str = "output folder") -> Path:

@@ -16,6 +16,8 @@ the element and what to change (the rules are stated in ``docs/urdf_extensions.m
   the mass its subtree translates, or the inertia it turns about the axis). Massless intermediate
   links (a planar base built from prismatic joints, massless U-joint crosses) pass when what they
   carry has inertia;
+* magnitudes: lengths up to 1e4 m, masses up to 1e9 kg, inertia entries up to 1e12 kg m^2 (finite
+  values far beyond overflow in the dynamics);
 * joints: origins finite; the axis of a revolute, continuous or prismatic joint finite and non-zero;
   limits ordered (lower <= upper; urdfdom reads lower = upper = 0 as "no range given") and effort,
   velocity >= 0;
@@ -39,6 +41,9 @@ from .errors import ActuationError, InertiaError, LoopError, URDFError
 INERTIA_RTOL = 1e-6
 #: a joint's block of M is "positive" above this fraction of M's largest diagonal entry
 MOVING_RTOL = 1e-12
+#: largest magnitude accepted for a length [m], a mass [kg] and an inertia entry [kg m^2]: finite
+#: values beyond them (1e300) overflow in the dynamics (squares of lengths, m l^2) without meaning
+MAX_LENGTH, MAX_MASS, MAX_INERTIA = 1e4, 1e9, 1e12
 
 
 def urdfdom_errors(captured: str) -> list[str]:
@@ -51,7 +56,8 @@ def urdfdom_errors(captured: str) -> list[str]:
     return out
 
 
-def _floats(path: Path, what: str, text: str | None, n: int, default: str) -> np.ndarray:
+def _floats(path: Path, what: str, text: str | None, n: int, default: str, limit: float | None = None,
+            unit: str = "") -> np.ndarray:
     raw = default if text is None else text
     try:
         a = np.array([float(c) for c in str(raw).split()])
@@ -61,6 +67,8 @@ def _floats(path: Path, what: str, text: str | None, n: int, default: str) -> np
         raise URDFError(f"{path}: {what} = {raw!r}: need {'a number' if n == 1 else f'{n} numbers'}")
     if not np.all(np.isfinite(a)):
         raise URDFError(f"{path}: {what} = {raw!r}: numbers must be finite (no NaN or inf)")
+    if limit is not None and np.abs(a).max() > limit:
+        raise URDFError(f"{path}: {what} = {raw!r}: magnitude above {limit:g} {unit}; is the unit right?")
     return a
 
 
@@ -70,7 +78,7 @@ def check_joints(path: Path, root: ET.Element) -> None:
         name, typ = j.get("name"), j.get("type")
         o = j.find("origin")
         if o is not None:
-            _floats(path, f"joint '{name}' origin xyz", o.get("xyz"), 3, "0 0 0")
+            _floats(path, f"joint '{name}' origin xyz", o.get("xyz"), 3, "0 0 0", MAX_LENGTH, "m")
             _floats(path, f"joint '{name}' origin rpy", o.get("rpy"), 3, "0 0 0")
         if typ in ("revolute", "continuous", "prismatic"):
             ax = j.find("axis")
@@ -119,11 +127,11 @@ def check_inertials(path: Path, root: ET.Element) -> None:
         m_el, i_el, o_el = el.find("mass"), el.find("inertia"), el.find("origin")
         if m_el is None or i_el is None:
             raise InertiaError(f"{path}: link '{name}': <inertial> needs <mass value=.../> and <inertia .../>")
-        mass = _floats(path, f"link '{name}' mass value", m_el.get("value"), 1, "")[0]
-        comp = {k: _floats(path, f"link '{name}' inertia {k}", i_el.get(k), 1, "")[0]
+        mass = _floats(path, f"link '{name}' mass value", m_el.get("value"), 1, "", MAX_MASS, "kg")[0]
+        comp = {k: _floats(path, f"link '{name}' inertia {k}", i_el.get(k), 1, "", MAX_INERTIA, "kg m^2")[0]
                 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
         if o_el is not None:
-            _floats(path, f"link '{name}' inertial origin xyz", o_el.get("xyz"), 3, "0 0 0")
+            _floats(path, f"link '{name}' inertial origin xyz", o_el.get("xyz"), 3, "0 0 0", MAX_LENGTH, "m")
             _floats(path, f"link '{name}' inertial origin rpy", o_el.get("rpy"), 3, "0 0 0")
         I = np.array([[comp["ixx"], comp["ixy"], comp["ixz"]],
                       [comp["ixy"], comp["iyy"], comp["iyz"]],

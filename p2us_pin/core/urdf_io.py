@@ -38,7 +38,8 @@ import pinocchio as pin
 
 from .errors import ActuationError, LoopError, URDFError
 from .files import is_file, read_text
-from .urdf_checks import check_inertials, check_joints, check_moving_inertia, check_unique, urdfdom_errors
+from .urdf_checks import (MAX_LENGTH, check_inertials, check_joints, check_moving_inertia, check_unique,
+                          urdfdom_errors)
 
 BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5")
 ERD_PREFIX = "example-robot-data:"
@@ -187,12 +188,19 @@ def _origin(el: ET.Element | None) -> pin.SE3:
         return pin.SE3.Identity()
     xyz = _numbers(el.get("xyz", "0 0 0"), 3, "origin xyz")
     rpy = _numbers(el.get("rpy", "0 0 0"), 3, "origin rpy")
+    if np.abs(xyz).max() > MAX_LENGTH:
+        raise ValueError(f"origin xyz = {el.get('xyz')!r}: magnitude above {MAX_LENGTH:g} m; is the unit right?")
     return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
 
 
 def _check_tree(path: Path, root: ET.Element) -> None:
     """The joints form a tree: no link is the child of two joints or of itself, no cycle (urdfdom
     builds a wrong model, or fails obscurely, on these)."""
+    for tag in ("link", "joint"):
+        names = [el.get("name") for el in root.findall(tag)]
+        dup = next((n for i, n in enumerate(names) if n in names[:i]), None)
+        if dup is not None:
+            raise URDFError(f"{path}: two <{tag}> elements are named '{dup}'; names must be unique")
     parent: dict[str, tuple[str, str]] = {}
     for j in root.findall("joint"):
         c, p = j.find("child"), j.find("parent")
@@ -319,7 +327,7 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
             radius = float(el.get("radius", "nan"))
         except ValueError:
             radius = float("nan")
-        if not (np.isfinite(radius) and radius > 0):
+        if not (np.isfinite(radius) and 0 < radius <= MAX_LENGTH):
             raise LoopError(f"{path}: rolling '{name}' needs a positive finite radius [m], got {el.get('radius')!r}")
         rolling.append(RollingSpec(name, jn, radius))
 
