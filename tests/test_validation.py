@@ -105,6 +105,15 @@ def test_non_finite_numbers_in_family_tables_too():
     assert msg.startswith("reference.hsa.bandwidth = inf"), msg
 
 
+@pytest.mark.parametrize("line, key", [("speed = 1.25", "gait.speed"), ("tol = 1e-9", "solver.tol")])
+def test_non_finite_numbers_in_gait_configs(tmp_path, line, key):
+    text = (ROOT / "configs" / "walker_gait.toml").read_text()
+    assert line in text
+    (tmp_path / "g.toml").write_text(text.replace(line, line.split(" = ")[0] + " = nan", 1))
+    rc, _, err = call(["optimize-gait", str(tmp_path / "g.toml"), "--out", str(tmp_path / "o")])
+    assert f"{key}: must be a finite number" in assert_one_line_error(rc, err)
+
+
 def test_strings_and_bools_are_never_coerced_into_numbers():
     assert config_error(scenario(scenario__seed="1")) == "scenario.seed = '1': must be an integer, not a string " \
                                                           "(write it without quotes)"
