@@ -204,10 +204,29 @@ class Robot:
             try:
                 self.q_home = self.full_inverse_kinematics(self.task_position(self.q_neutral), self.q_neutral)
             except UnreachableError:
-                self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_vi, label="home pose")
+                self.q_home = self._assemble_home()
         self._limbs = None  # closed-form inverse kinematics, built on first use (see limbs.py)
 
     # ---------------------------------------------------------------------------------------------
+    def _assemble_home(self) -> np.ndarray:
+        """Close the loops with the independent coordinates at their neutral values. The neutral
+        pose of a tree is often a singular start (a planar linkage stretched along a line): then
+        the dependent coordinates start from fixed, deterministic offsets (0.3 rad/m times the
+        draws of ``default_rng(0)``), the first that converges is kept."""
+        try:
+            return self._newton(self.q_neutral.copy(), fixed=self.idx_vi, label="home pose")
+        except AssemblyError as exc:
+            first = exc
+        rng = np.random.default_rng(0)
+        for _ in range(8):
+            dv = np.zeros(self.nv)
+            dv[self.idx_vd] = 0.3 * rng.standard_normal(len(self.idx_vd))
+            try:
+                return self._newton(pin.integrate(self.model, self.q_neutral, dv), fixed=self.idx_vi, label="home pose")
+            except AssemblyError:
+                continue
+        raise first
+
     def _choose_independent(self, names: list[str] | None) -> np.ndarray:
         """Velocity indices of the independent coordinates.
 
@@ -226,10 +245,18 @@ class Robot:
             return np.array(idx, dtype=int)
         if self.nc == 0:
             return np.arange(self.nv)
-        q0 = pin.neutral(m)
-        pin.computeJointJacobians(m, self.data, q0)
-        Jc = self._jacobians_from_data(False)[0]
-        rank = np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max()))
+        # the constraint rank at the neutral pose and at three fixed nearby poses (a neutral pose is
+        # often singular, e.g. a planar linkage stretched along a line): the largest is the generic one
+        rng = np.random.default_rng(0)
+        best = (-1, None)
+        for k in range(4):
+            q0 = pin.neutral(m) if k == 0 else pin.integrate(m, pin.neutral(m), 0.2 * rng.standard_normal(self.nv))
+            pin.computeJointJacobians(m, self.data, q0)
+            J = self._jacobians_from_data(False)[0]
+            rk = np.linalg.matrix_rank(J, tol=1e-9 * max(1.0, np.abs(J).max()))
+            if rk > best[0]:
+                best = (rk, J)
+        rank, Jc = best
         if self.nv - rank == self.na:
             dep = np.setdiff1d(np.arange(self.nv), self.idx_va)
             if np.linalg.matrix_rank(Jc[:, dep], tol=1e-9 * max(1.0, np.abs(Jc).max())) == rank:
