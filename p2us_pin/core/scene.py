@@ -1,4 +1,4 @@
-"""3-D scenes with meshcat: any :class:`~p2us_pin.robot.Robot`, any set of simulation logs.
+"""3-D scenes with meshcat: any :class:`~p2us_pin.core.robot.Robot`, any set of simulation logs.
 
 The robot is drawn from its URDF ``<visual>`` elements (``pin.buildGeomFromUrdf``; boxes, cylinders,
 spheres, capsules and meshes), one copy per log, placed side by side along y with a spacing of the
@@ -182,7 +182,7 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     times = frame_times(T_end, fps)
     anim = Animation(default_framerate=fps)
     cache: dict = {}
-    root = vis["p2us"]
+    root = vis["robots"]  # one subtree per run, named after the controller label
     root.delete()
     if ex["ground"]:
         gc = np.asarray(ex["ground"]["center"], float).reshape(3)
