@@ -8,12 +8,9 @@ import sys
 import zipfile
 from pathlib import Path
 
-import pytest
-
 from conftest import ROOT  # noqa: E402  (the repository root)
 
 
-@pytest.mark.slow
 def test_wheel_contains_bundled_urdfs_and_configs(tmp_path):
     # build from a copy so that build/ and *.egg-info never land in the working tree
     src = tmp_path / "src"
@@ -41,4 +38,9 @@ def test_wheel_contains_bundled_urdfs_and_configs(tmp_path):
     tomls = sorted(p.name for p in (ROOT / "configs").glob("*.toml")) if (ROOT / "configs").is_dir() else []
     for f in tomls:
         assert f"p2us_pin/bundled_configs/{f}" in names, f
-    assert "p2us_pin/robot.py" in names and "controllers/base.py" in names
+    assert "p2us_pin/core/robot.py" in names and "p2us_pin/controllers/base.py" in names
+    assert not any(n.startswith("controllers/") for n in names)  # no global module `controllers`
+    # every package of the source tree is in the wheel (a family missing from pyproject's list fails here)
+    for init in (ROOT / "p2us_pin").rglob("__init__.py"):
+        rel = init.relative_to(ROOT).as_posix()
+        assert rel in names, f"{rel} is not packaged: add its package to [tool.setuptools] packages"
