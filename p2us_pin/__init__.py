@@ -43,6 +43,32 @@ for _e in _ERRORS:
 __all__ = sorted(_LAZY)
 
 
+def _map_source_controllers() -> None:
+    """Installed (or editable-installed), the controllers are the subpackage ``p2us_pin.controllers``.
+    In a bare source checkout they are the top-level folder ``controllers/``: map the package name
+    to it (a meta-path finder for that one name), so code run from a checkout imports the same module."""
+    import importlib.abc
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    src = here.parent / "controllers" / "__init__.py"
+    if (here / "controllers" / "__init__.py").is_file() or not src.is_file():
+        return
+
+    class _SourceControllers(importlib.abc.MetaPathFinder):
+        def find_spec(self, fullname, path=None, target=None):
+            if fullname != "p2us_pin.controllers":
+                return None
+            return importlib.util.spec_from_file_location(fullname, src, submodule_search_locations=[str(src.parent)])
+
+    sys.meta_path.append(_SourceControllers())
+
+
+_map_source_controllers()
+
+
 def __getattr__(name: str):
     mod = _LAZY.get(name)
     if mod is None:

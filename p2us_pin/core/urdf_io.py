@@ -116,16 +116,22 @@ def bundled_dir() -> Path:
 
 
 def _package_data_dir(package: str, source_folder: str, probe: str) -> Path:
-    """A data package's folder (installed, or mapped by an editable install), else the source checkout's."""
+    """A data folder: the installed package data (``p2us_pin/<name>`` next to the code), the folder
+    an editable install maps the package to, or the source checkout's top-level folder."""
+    root = Path(__file__).resolve().parents[1]  # p2us_pin/
+    installed = root / package.rsplit(".", 1)[-1]
+    if (installed / probe).is_file():
+        return installed
     try:
-        import importlib.resources as ir
+        import importlib.util
 
-        d = Path(str(ir.files(package)))
-        if (d / probe).is_file():
-            return d
-    except (ModuleNotFoundError, TypeError):
+        spec = importlib.util.find_spec(package)
+        for loc in (spec.submodule_search_locations or []) if spec is not None else []:
+            if (Path(loc) / probe).is_file():
+                return Path(loc)
+    except (ModuleNotFoundError, ValueError):
         pass
-    return Path(__file__).resolve().parents[2] / source_folder
+    return root.parent / source_folder
 
 
 def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
