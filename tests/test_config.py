@@ -183,13 +183,15 @@ def test_documented_examples_validate():
     import re
 
     blocks = re.findall(r"```toml\n(.*?)```", (ROOT / "docs" / "configs.md").read_text(), re.S)
-    assert len(blocks) == 3
+    assert len(blocks) == 4
     main = tomllib.loads(blocks[0])
     cfg = validate_config(main)
     assert [c.display for c in cfg.controllers] == ["FL", "PD-stiff"]
-    planned = {**main, "reference": tomllib.loads(blocks[1])["reference"], **tomllib.loads(blocks[2])}
+    planned = {**main, "reference": tomllib.loads(blocks[1])["reference"], **tomllib.loads(blocks[2]),
+               **tomllib.loads(blocks[3])}
     cfg = validate_config(planned)
     assert cfg.reference.kind == "hsa" and cfg.study.levels == [0.05, 0.15, 0.25, 0.35]
+    assert cfg.comparison.source == "mazare2019" and cfg.comparison.case == "maneuver1"
 
 
 def test_file_reference_becomes_an_explicit_spline(tmp_path):

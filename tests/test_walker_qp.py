@@ -108,7 +108,7 @@ def test_plant_plastic_landing_and_friction_cone_when_pushed():
 def test_controller_module_does_not_import_pinocchio():
     import ast
     from pathlib import Path
-    import controllers.walker_qp as qc
+    import p2us_pin.controllers.walker_qp as qc
     tree = ast.parse(Path(qc.__file__).read_text())
     mods = set()
     for node in ast.walk(tree):
