@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
 import tracemalloc
 from pathlib import Path
 
@@ -111,7 +110,7 @@ def test_non_finite_numbers_in_gait_configs(tmp_path, line, key):
     assert line in text
     (tmp_path / "g.toml").write_text(text.replace(line, line.split(" = ")[0] + " = nan", 1))
     rc, _, err = call(["optimize-gait", str(tmp_path / "g.toml"), "--out", str(tmp_path / "o")])
-    assert f"{key}: must be a finite number" in assert_one_line_error(rc, err)
+    assert f"{key} = nan: must be a finite number" in assert_one_line_error(rc, err)
 
 
 def test_strings_and_bools_are_never_coerced_into_numbers():
@@ -228,7 +227,11 @@ def test_actuators_against_the_mobility_of_a_parallel_robot(tmp_path):
             pp.load_robot(p)
         return str(ei.value)
 
-    assert "no actuated joint (mobility 3)" in err(no_tr)
+    passive = tmp_path / "passive.urdf"  # no transmission at all: a passive mechanism, loads ...
+    passive.write_text(no_tr)
+    assert (pp.load_robot(passive).na, pp.load_robot(passive).mobility) == (0, 3)
+    rc, _, e = call(["run", str(write(tmp_path, scenario(robot__urdf=str(passive)))), "--quiet"])
+    assert "no actuated joint (mobility 3): a tracking scenario needs actuators" in assert_one_line_error(rc, e)
     two = text.replace(trs[2], "")
     assert "2 actuated joint(s) (slider1, slider2) for a mobility of 3" in err(two)
     four = text.replace("</robot>", transmission("rod1a_u1") + "\n</robot>")
@@ -326,8 +329,11 @@ def test_binary_empty_and_truncated_inputs(tmp_path):
     assert "cannot read URDF" in assert_one_line_error(rc, err)
 
 
-@pytest.mark.parametrize("content, expect", [(b"", "empty or truncated"), (os.urandom(64), "cannot read trajectory"),
-                                             ("zip", "no gait domains")])
+RANDOM_BYTES = bytes(np.random.default_rng(14).integers(0, 256, 64, dtype=np.uint8))
+
+
+@pytest.mark.parametrize("content, expect", [(b"", "empty or truncated"), (RANDOM_BYTES, "cannot read trajectory"),
+                                             ("zip", "no gait domains")], ids=["empty", "random", "no-domains"])
 def test_walker_trajectory_files(tmp_path, content, expect):
     f = tmp_path / "traj.npz"
     if content == "zip":

@@ -8,12 +8,15 @@ actuated joints (``<transmission>`` elements, or every 1-DOF joint of a URDF wit
 constraints), the rule is (``docs/urdf_extensions.md``):
 
 * ``n_a <= m``: more actuators than the mobility (redundant actuation) is not supported;
-* ``n_a == m`` (fully actuated: parallel robots, serial arms), or ``n_a < m`` (``n_a = 0``
-  included: a passive body or walker) only when the unactuated freedoms are held or driven by the
-  environment: the model declares ``<contact>`` elements (a walker: mobility 9, 6 actuators),
-  ``<rolling>`` wheels (a wheeled base), or has a *free base*: a ``floating`` or ``planar`` joint
-  whose subtree no loop constrains (a free-flying body). A fixed-base mechanism with fewer
-  actuators than its mobility (a forgotten transmission, none at all) is rejected.
+* ``n_a == m`` (fully actuated: parallel robots, serial arms), or ``0 < n_a < m`` only when the
+  unactuated freedoms are held or driven by the environment: the model declares ``<contact>``
+  elements (a walker: mobility 9, 6 actuators), ``<rolling>`` wheels (a wheeled base), or has a
+  *free base*: a ``floating`` or ``planar`` joint whose subtree no loop constrains (a free-flying
+  body). A fixed-base mechanism with some but too few actuators (a forgotten transmission) is
+  rejected;
+* ``n_a = 0``: a passive mechanism (a pendulum, a door on a hinge loop), simulated but not
+  controlled: accepted here; a scenario that controls the robot rejects it
+  (:func:`require_actuators`).
 
 Each violation is an :class:`~p2us_pin.core.errors.ActuationError` saying how many actuators there
 are, the mobility and what to add or remove. (The same joint in two transmissions is rejected when
@@ -33,13 +36,17 @@ def check_actuation(path, mobility: int, actuated: list[str], *, contacts: bool,
     """Apply the rule of the module docstring; :class:`ActuationError` when it is broken."""
     na = len(actuated)
     held = [w for w, on in (("<contact>s", contacts), ("<rolling> wheels", rolling), ("a free base", free_base)) if on]
-    if na == 0 and not held:
-        raise ActuationError(f"{path}: no actuated joint (mobility {mobility}); declare a <transmission> for each "
-                             "joint that carries an actuator")
     if na > mobility:
         raise ActuationError(f"{path}: {na} actuated joints ({', '.join(actuated)}) for a mobility of {mobility}: "
                              f"redundant actuation is not supported; remove {na - mobility} transmission(s)")
-    if na < mobility and not held:
+    if 0 < na < mobility and not held:
         raise ActuationError(f"{path}: {na} actuated joint(s) ({', '.join(actuated)}) for a mobility of {mobility}: "
                              f"declare transmissions for {mobility - na} more joint(s), or the <contact>s or <rolling> "
                              "wheels that hold the unactuated freedoms")
+
+
+def require_actuators(robot, what: str = "a controlled scenario") -> None:
+    """:class:`ActuationError` when the robot has no actuated joint (a passive model cannot be controlled)."""
+    if robot.na == 0:
+        raise ActuationError(f"{robot.desc.path}: no actuated joint (mobility {robot.mobility}): {what} needs "
+                             "actuators; declare a <transmission> for each joint that carries one")

@@ -161,6 +161,9 @@ def check_controllers(cfg) -> None:
 
 
 def check_reference(cfg, nominal) -> None:
+    from .mobility import require_actuators
+
+    require_actuators(nominal, "a tracking scenario")
     if nominal.nx != 3:
         raise ConfigError(f"reference: task-space references are 3-D positions; robot '{nominal.name}' has a "
                           f"{nominal.nx}-D task space")
