@@ -41,6 +41,12 @@ class Obstacle(Strict):
     radius: float = Field(gt=0.0)
 
 
+def poses_within_budget(n: int, what: str) -> int:
+    """``n`` task poses checked at once (:func:`workspace_check`) fit the memory budget; returns n."""
+    check_values(n * VALUES_PER_POSE, f"{what} ({n} samples, ~{VALUES_PER_POSE} values each)", "use fewer samples")
+    return n
+
+
 class ReferenceBase(Strict):
     """Keys every reference kind has: duration, the obstacle set and the path check settings."""
 
@@ -66,9 +72,7 @@ class ReferenceBase(Strict):
     @field_validator("n_check")
     @classmethod
     def _check_samples(cls, v: int) -> int:
-        check_values(v * VALUES_PER_POSE, f"the path check ({v} samples, ~{VALUES_PER_POSE} values each)",
-                     "use fewer samples")
-        return v
+        return poses_within_budget(v, "the path check")
 
 
 class SplineReference(ReferenceBase):

@@ -56,20 +56,28 @@ def urdfdom_errors(captured: str) -> list[str]:
     return out
 
 
+def numbers(text: str, n: int, what: str, limit: float | None = None, unit: str = "") -> np.ndarray:
+    """``n`` finite numbers (of magnitude up to ``limit``) from a space-separated attribute;
+    ValueError naming ``what`` otherwise."""
+    try:
+        a = np.array([float(c) for c in str(text).split()])
+    except ValueError:
+        raise ValueError(f"{what} = {text!r}: not {n} numbers") from None
+    if a.shape != (n,):
+        raise ValueError(f"{what} = {text!r}: need {'a number' if n == 1 else f'{n} numbers'}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what} = {text!r}: numbers must be finite (no NaN or inf)")
+    if limit is not None and np.abs(a).max() > limit:
+        raise ValueError(f"{what} = {text!r}: magnitude above {limit:g} {unit}; is the unit right?")
+    return a
+
+
 def _floats(path: Path, what: str, text: str | None, n: int, default: str, limit: float | None = None,
             unit: str = "") -> np.ndarray:
-    raw = default if text is None else text
     try:
-        a = np.array([float(c) for c in str(raw).split()])
-    except ValueError:
-        raise URDFError(f"{path}: {what} = {raw!r}: not {n} numbers") from None
-    if a.shape != (n,):
-        raise URDFError(f"{path}: {what} = {raw!r}: need {'a number' if n == 1 else f'{n} numbers'}")
-    if not np.all(np.isfinite(a)):
-        raise URDFError(f"{path}: {what} = {raw!r}: numbers must be finite (no NaN or inf)")
-    if limit is not None and np.abs(a).max() > limit:
-        raise URDFError(f"{path}: {what} = {raw!r}: magnitude above {limit:g} {unit}; is the unit right?")
-    return a
+        return numbers(default if text is None else text, n, what, limit, unit)
+    except ValueError as exc:
+        raise URDFError(f"{path}: {exc}") from None
 
 
 def check_joints(path: Path, root: ET.Element) -> None:

@@ -38,7 +38,7 @@ import pinocchio as pin
 
 from .errors import ActuationError, LoopError, URDFError
 from .files import is_file, read_text
-from .urdf_checks import (MAX_LENGTH, check_inertials, check_joints, check_moving_inertia, check_unique,
+from .urdf_checks import (MAX_LENGTH, check_inertials, check_joints, check_moving_inertia, check_unique, numbers,
                           urdfdom_errors)
 
 BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5", "kelly5_floating")
@@ -176,26 +176,11 @@ def _capture_stderr():
         buf.close()
 
 
-def _numbers(text: str, n: int, what: str) -> np.ndarray:
-    """``n`` finite numbers from a space-separated attribute; ValueError naming ``what`` otherwise."""
-    try:
-        a = np.array([float(c) for c in str(text).split()])
-    except ValueError:
-        raise ValueError(f"{what} = {text!r}: not {n} numbers") from None
-    if a.shape != (n,):
-        raise ValueError(f"{what} = {text!r}: need {n} numbers")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} = {text!r}: numbers must be finite")
-    return a
-
-
 def _origin(el: ET.Element | None) -> pin.SE3:
     if el is None:
         return pin.SE3.Identity()
-    xyz = _numbers(el.get("xyz", "0 0 0"), 3, "origin xyz")
-    rpy = _numbers(el.get("rpy", "0 0 0"), 3, "origin rpy")
-    if np.abs(xyz).max() > MAX_LENGTH:
-        raise ValueError(f"origin xyz = {el.get('xyz')!r}: magnitude above {MAX_LENGTH:g} m; is the unit right?")
+    xyz = numbers(el.get("xyz", "0 0 0"), 3, "origin xyz", MAX_LENGTH, "m")
+    rpy = numbers(el.get("rpy", "0 0 0"), 3, "origin rpy")
     return pin.SE3(pin.rpy.rpyToMatrix(rpy), xyz)
 
 
@@ -295,7 +280,7 @@ def read_urdf(name_or_path: str | os.PathLike) -> URDFDescription:
         axis = (0.0, 0.0, 1.0)
         if kind == "revolute" and el.find("axis") is not None:
             try:
-                axis = tuple(_numbers(el.find("axis").get("xyz", ""), 3, "axis xyz"))
+                axis = tuple(numbers(el.find("axis").get("xyz", ""), 3, "axis xyz"))
             except ValueError as exc:
                 raise LoopError(f"{path}: loop '{name}': {exc}") from None
             if np.linalg.norm(axis) < 1e-12:

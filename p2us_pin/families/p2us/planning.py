@@ -29,10 +29,10 @@ from ...core.budget import check_values
 from ...core.config.base import Strict
 from ...core.harmony import harmony_search
 from ...core.references import (PlanResult, ReferenceBase, check_ends, check_ends_clear, check_trajectory, common,
-                                obstacle_terms, path_length)
+                                obstacle_terms, path_length, poses_within_budget)
 from ...core.references import plan as _plan_any
 from ...core.trajectory import TaskTrajectory
-from ...core.workspace import VALUES_PER_POSE, workspace_check
+from ...core.workspace import workspace_check
 
 PENALTY = 100.0
 HSA_DEFAULTS = {"hms": 30, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.01, "bandwidth_min": None,
@@ -82,9 +82,7 @@ class HSAReference(ReferenceBase):
     @field_validator("n_samples")
     @classmethod
     def _samples(cls, v: int) -> int:
-        check_values(v * VALUES_PER_POSE, f"each path evaluation ({v} samples, ~{VALUES_PER_POSE} values each)",
-                     "use fewer samples")
-        return v
+        return poses_within_budget(v, "each path evaluation")
 
     @model_validator(mode="after")
     def _ends(self) -> "HSAReference":
