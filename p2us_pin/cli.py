@@ -184,8 +184,11 @@ def _view(args) -> int:
 
 def _tune(args) -> int:
     from .api import load_config, tune
+    from .core.files import ensure_dir, file_errors
 
     cfg = load_config(_config_arg(args.config))
+    if args.out:  # checked before the search: an unusable folder must not cost its minutes
+        ensure_dir(args.out, "the --out folder")
     bounds = {}
     for b in args.bound:
         try:
@@ -206,14 +209,14 @@ def _tune(args) -> int:
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:
-        d = Path(args.out)
-        d.mkdir(parents=True, exist_ok=True)
-        (d / "tuning.json").write_text(text)
+        with file_errors(Path(args.out) / "tuning.json", "write"):
+            (Path(args.out) / "tuning.json").write_text(text)
     return 0
 
 
 def _plan(args) -> int:
     from .api import load_config
+    from .core.files import ensure_dir
     from .core.loading import load_robot
     from .core.tracking import plan, scene_extras
 
@@ -221,6 +224,8 @@ def _plan(args) -> int:
     if not hasattr(cfg, "reference"):
         raise ConfigError(f"plan: scenario kind '{cfg.scenario.kind}' has no [reference] to plan")
     nominal = load_robot(cfg.robot.urdf)
+    if args.out:  # checked before planning
+        ensure_dir(args.out, "the --out folder")
     res, summary = plan(cfg, nominal, progress=not args.quiet)
     print(f"reference  {cfg.reference.kind}, {cfg.reference.duration:g} s")
     for k in ("cost", "length", "collision", "wall_s"):
@@ -232,7 +237,6 @@ def _plan(args) -> int:
         from .core.results import write_json
 
         out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
         write_json(out / "plan.json", summary)
         plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
         print(f"written    {out / 'plan.json'}, {out / 'path.png'}")
@@ -243,6 +247,10 @@ def _optimize_gait(args) -> int:
     from .families.walker import optimize_gait
 
     p = _config_arg(args.config)
+    if args.out:  # checked before the solve
+        from .core.files import ensure_dir
+
+        ensure_dir(args.out, "the --out folder")
     out = optimize_gait(p, args.out)
     print(json.dumps(out, indent=2, default=str))
     return 0

@@ -540,3 +540,23 @@ def test_the_valid_base_scenario_runs(tmp_path):
     rc, _, err = call(["run", str(write(tmp_path, SCENARIO)), "--quiet", "--out", str(out)])
     assert_contract(rc, err, out)
     assert rc == 0
+
+
+def test_out_folders_of_plan_tune_and_optimize_gait_are_checked_first(tmp_path, monkeypatch):
+    import p2us_pin.core.tracking as tracking
+    import p2us_pin.core.tuning as tuning
+    import p2us_pin.families.walker as walker
+
+    def never(*a, **k):
+        raise AssertionError("computed before the output folder was checked")
+
+    monkeypatch.setattr(tracking, "plan", never)
+    monkeypatch.setattr(tuning, "tune_gains", never)
+    monkeypatch.setattr(walker, "optimize_gait", never)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    cfg = write(tmp_path, scenario(controllers=[{"name": "PD"}]))
+    gait = ROOT / "configs" / "walker_gait.toml"
+    for argv in (["plan", str(cfg), "--quiet"], ["tune", str(cfg), "--controller", "PD"], ["optimize-gait", str(gait)]):
+        rc, _, err = call([*argv, "--out", str(afile / "sub")])
+        assert "cannot create the --out folder" in assert_one_line_error(rc, err) and "Not a directory" in err
