@@ -36,6 +36,7 @@ from scipy.linalg import lapack
 
 from .constraints import PointContact, RevoluteLoop, RollingWheel, skew
 from .errors import AssemblyError, SingularityError, UnreachableError
+from .mobility import FREE_BASE_JOINTS, check_actuation
 from .terms import FullTerms, ReducedTerms
 from .urdf_io import LoopSpec, URDFDescription
 
@@ -186,6 +187,12 @@ class Robot:
         self.task_joint: int = m.frames[fid].parentJoint
         self.task_placement: pin.SE3 = m.frames[fid].placement
         self.nx = 3 if self.task_type == "position" else 6
+        # --- mobility and the actuation rule (p2us_pin.core.mobility) --------------------------
+        #: degrees of freedom of the mechanism: nv - generic rank of the always-active constraint rows
+        self._generic = self._generic_rank()
+        self.mobility = self.nv - self._generic[0]
+        check_actuation(desc.path, self.mobility, self.actuated_joints, contacts=bool(self.contacts),
+                        rolling=bool(desc.rolling), free_base=self._has_free_base())
         # --- independent coordinates ----------------------------------------------------------
         self.idx_vi = self._choose_independent(desc.independent)
         self.ni = len(self.idx_vi)
@@ -204,10 +211,29 @@ class Robot:
             try:
                 self.q_home = self.full_inverse_kinematics(self.task_position(self.q_neutral), self.q_neutral)
             except UnreachableError:
-                self.q_home = self._newton(self.q_neutral.copy(), fixed=self.idx_vi, label="home pose")
+                self.q_home = self._assemble_home()
         self._limbs = None  # closed-form inverse kinematics, built on first use (see limbs.py)
 
     # ---------------------------------------------------------------------------------------------
+    def _assemble_home(self) -> np.ndarray:
+        """Close the loops with the independent coordinates at their neutral values. The neutral
+        pose of a tree is often a singular start (a planar linkage stretched along a line): then
+        the dependent coordinates start from fixed, deterministic offsets (0.3 rad/m times the
+        draws of ``default_rng(0)``), the first that converges is kept."""
+        try:
+            return self._newton(self.q_neutral.copy(), fixed=self.idx_vi, label="home pose")
+        except AssemblyError as exc:
+            first = exc
+        rng = np.random.default_rng(0)
+        for _ in range(8):
+            dv = np.zeros(self.nv)
+            dv[self.idx_vd] = 0.3 * rng.standard_normal(len(self.idx_vd))
+            try:
+                return self._newton(pin.integrate(self.model, self.q_neutral, dv), fixed=self.idx_vi, label="home pose")
+            except AssemblyError:
+                continue
+        raise first
+
     def _choose_independent(self, names: list[str] | None) -> np.ndarray:
         """Velocity indices of the independent coordinates.
 
@@ -226,10 +252,7 @@ class Robot:
             return np.array(idx, dtype=int)
         if self.nc == 0:
             return np.arange(self.nv)
-        q0 = pin.neutral(m)
-        pin.computeJointJacobians(m, self.data, q0)
-        Jc = self._jacobians_from_data(False)[0]
-        rank = np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max()))
+        rank, Jc = self._generic
         if self.nv - rank == self.na:
             dep = np.setdiff1d(np.arange(self.nv), self.idx_va)
             if np.linalg.matrix_rank(Jc[:, dep], tol=1e-9 * max(1.0, np.abs(Jc).max())) == rank:
@@ -240,6 +263,45 @@ class Robot:
         _, _, piv = qr(Jc[:, order], pivoting=True, mode="economic")
         dep = np.sort(order[piv[:rank]])
         return np.setdiff1d(np.arange(self.nv), dep)
+
+    def _generic_rank(self, trials: int = 3, seed: int = 0) -> tuple[int, np.ndarray | None]:
+        """(rank, J_c at a pose of that rank) of the always-active constraint rows: the largest rank
+        over the neutral configuration and ``trials`` seeded perturbations of it (0.2 rad / m), so a
+        singular neutral pose (a planar linkage stretched along a line) does not lower it."""
+        if self.nc == 0:
+            return 0, None
+        m = self.model
+        rng = np.random.default_rng(seed)
+        q0 = pin.neutral(m)
+        best: tuple[int, np.ndarray | None] = (0, None)
+        why = "non-finite Jacobian"
+        for k in range(trials + 1):
+            q = q0 if k == 0 else pin.integrate(m, q0, 0.2 * rng.standard_normal(self.nv))
+            try:
+                pin.computeJointJacobians(m, self.data, q)
+                Jc = self._jacobians_from_data(False)[0]
+            except ValueError as exc:  # a constraint undefined there (a wheel lying flat)
+                why = str(exc)
+                continue
+            if not np.all(np.isfinite(Jc)):
+                continue
+            rk = int(np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max())))
+            if best[1] is None or rk > best[0]:
+                best = (rk, Jc)
+        if best[1] is None:
+            raise SingularityError(f"{self.desc.path}: the constraints are undefined at the neutral configuration "
+                                   f"and around it ({why})")
+        return best
+
+    def _has_free_base(self) -> bool:
+        """A floating or planar joint whose subtree no loop constrains (see :mod:`p2us_pin.core.mobility`)."""
+        m = self.model
+        ends = set(int(j) for j in self._end_joint) | {int(c.joint1) for c in self.constraints if hasattr(c, "joint1")} \
+            | {int(c.joint2) for c in self.constraints if hasattr(c, "joint2")}
+        for j in range(1, m.njoints):
+            if m.joints[j].shortname() in FREE_BASE_JOINTS and not any(j in m.supports[e] for e in ends):
+                return True
+        return False
 
     # ---------------------------------------------------------------------------------------------
     def _end(self, link: str, placement: pin.SE3) -> LoopEnd:
