@@ -78,6 +78,11 @@ def main(argv=None):
         tr = load_trajectory(out / "walker_gait" / "trajectory.npz")
         rts = [simulate_walk(tr, walker_robot(), walker_robot(), WalkSettings())["real_time_factor"]
                for _ in range(a.repeat)]
+        # peer in the same run: the controller without the swing-heel task and with a contact switch
+        # (the controller before issue 12), to show what the task and the detection cost per tick
+        peer = WalkSettings(w_swing=0.0, contact_sensing="force")
+        w["real_time_factor_joint_space_peer_runs"] = [
+            simulate_walk(tr, walker_robot(), walker_robot(), peer)["real_time_factor"] for _ in range(a.repeat)]
         w["real_time_factor_runs"] = rts
         w["real_time_factor_best"] = max(rts)
         res["walker_walk"] = w
@@ -85,7 +90,8 @@ def main(argv=None):
                                                            "friction_cone_violations", "mean_step_length_m",
                                                            "planned_step_length_m", "qp_tick_us_median",
                                                            "qp_solve_us_median", "controller_tick_us_median",
-                                                           "plant_step_us_median", "real_time_factor", "real_time_factor_runs", "push")}))
+                                                           "plant_step_us_median", "real_time_factor", "real_time_factor_runs",
+                                                           "real_time_factor_joint_space_peer_runs", "push")}))
     (out / "bench_walker.json").write_text(json.dumps(res, indent=2))
     return res
 
