@@ -10,6 +10,7 @@ from . import fl as _fl  # noqa: F401  (registration, in the order of the tables
 from . import sliding_mode as _sm  # noqa: F401
 from . import abs as _abs  # noqa: F401
 from . import pid as _pid  # noqa: F401
+from . import stewart_robust as _stewart_robust  # noqa: F401
 from .base import Controller
 from .registry import CONTROLLERS, lookup, make_controller, register
 

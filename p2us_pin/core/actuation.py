@@ -11,6 +11,13 @@ An actuation model sits between the controller and those efforts:
 * ``step(t, dt, q, v, xa, u) -> xa`` — its states one plant step later (it may sub-step stiff
   dynamics internally); the simulator calls it once per plant step with the state at the start.
 
+A model whose states obey an ODE ``xa' = rate(t, q, v, xa, u)`` coupled to the mechanics (chamber
+pressures driven by the piston velocity, the force driven by the pressures) sets ``continuous =
+True``: the simulator then integrates ``xa`` in the same Runge-Kutta stages as (q, v), evaluates
+``force`` at every stage (so the coupling is 4th order, not a one-step lag) and, after each step,
+calls ``project(t, dt, xa) -> xa`` (bounds such as pressures clamped to [return, supply]; the model
+counts what it clamps). ``step`` is then not called.
+
 :class:`JointEffort` is the ideal actuator (the command is the efforts, optionally saturated).
 """
 
@@ -23,6 +30,8 @@ class Actuation:
     """Base class: an ideal, stateless mapping command -> efforts (override what you need)."""
 
     command: str = "effort"
+    #: True: states integrated by the simulator's RK stages through :meth:`rate`, :meth:`force` per stage
+    continuous: bool = False
 
     def n_commands(self, robot) -> int:
         return robot.na
@@ -34,6 +43,14 @@ class Actuation:
         return np.asarray(u, float)
 
     def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return xa
+
+    def rate(self, t: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Time derivative of the states (continuous models only)."""
+        return np.zeros_like(xa)
+
+    def project(self, t: float, dt: float, xa: np.ndarray) -> np.ndarray:
+        """States after a step of a continuous model, brought back inside their bounds."""
         return xa
 
     def params(self) -> dict:

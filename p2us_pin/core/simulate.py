@@ -17,8 +17,11 @@ A controller is any callable ``controller(t, state, terms, ref) -> command`` (se
 :mod:`p2us_pin.controllers.base`); ``terms`` are the reduced terms of the *controller's* model
 ``nominal`` at the measured state (None for a controller whose ``consumes`` is ``"none"``), so
 plant and controller models may differ. An :class:`~p2us_pin.core.actuation.Actuation` model maps
-the command to actuator efforts and may carry its own states (integrated once per plant step,
-before the mechanical step, which holds the efforts); without one the command is the efforts.
+the command to actuator efforts and may carry its own states: a discrete model's states are
+advanced once per plant step by its ``step`` (the mechanical step holds the efforts it gives at the
+step's start); a ``continuous`` model's states (e.g. chamber pressures) are integrated in the same
+RK4 stages as (q, v), with its efforts evaluated at every stage, then ``project``-ed onto their
+bounds. Without an actuation model the command is the efforts.
 """
 
 from __future__ import annotations
@@ -214,15 +217,18 @@ def simulate(
             raise ValueError(f"controller '{getattr(controller, 'name', controller)}' commands '{expects}' but the "
                              f"plant's actuation takes '{actuation.command}'")
         xa = actuation.initial_state(robot, q, v)
+        cont = bool(getattr(actuation, "continuous", False))
         XA = np.zeros((n + 1, len(xa)))
         UC = np.zeros((n + 1, actuation.n_commands(robot)))
         command = np.zeros(actuation.n_commands(robot))
     else:
         xa = None
+        cont = False
 
-    def accel(tt, qq, vv, dist=None):
-        """Plant acceleration (nv,) with the held efforts, disturbance and springs at one RK4 stage."""
-        f = tau_a
+    def accel(tt, qq, vv, dist=None, fa=None):
+        """Plant acceleration (nv,) with the held efforts (or the stage's efforts ``fa`` of a continuous
+        actuation model), disturbance and springs at one RK4 stage."""
+        f = tau_a if fa is None else fa
         if disturbance is not None:
             f = f + (disturbance(tt, qq[iq], vv[ia]) if dist is None else dist)
         if spring is not None:
@@ -233,6 +239,13 @@ def simulate(
                 return pin.constraintDynamics(m, robot.data, qq, vv, tau_full, cms, cds, prox)
             return robot.constrained_acceleration(qq, vv, tau_full)
         return pin.aba(m, robot.data, qq, vv, tau_full)
+
+    def stage(tt, qq, vv, xs):
+        """(acceleration, actuator-state rate) at one RK4 stage; xs None: no continuous actuator states."""
+        if xs is None:
+            return accel(tt, qq, vv), None
+        return (accel(tt, qq, vv, fa=np.asarray(actuation.force(tt, qq, vv, xs, command), float)),
+                actuation.rate(tt, qq, vv, xs, command))
 
     # velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
     # spherical, planar, continuous); on every other joint the chart rate is the velocity itself
@@ -318,22 +331,26 @@ def simulate(
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                     break
                 a1 = accel(t, q, v, d1)
+                r1 = actuation.rate(t, q, v, xa, command) if cont else None
                 # Runge-Kutta-Munthe-Kaas: stages in the local chart q = q_k (+) xi, with
-                # xi' = dIntegrate(q_k, xi)^-1 v, so the scheme stays 4th order on Lie-group joints
+                # xi' = dIntegrate(q_k, xi)^-1 v, so the scheme stays 4th order on Lie-group joints;
+                # continuous actuator states ride along in the same stages (r: their rates)
                 v2 = v + 0.5 * h * a1
                 xi2 = 0.5 * h * v
-                a2 = accel(t + 0.5 * h, pin.integrate(m, q, xi2), v2)
+                a2, r2 = stage(t + 0.5 * h, pin.integrate(m, q, xi2), v2, None if r1 is None else xa + 0.5 * h * r1)
                 k2 = chart_rate(q, xi2, v2)
                 v3 = v + 0.5 * h * a2
                 xi3 = 0.5 * h * k2
-                a3 = accel(t + 0.5 * h, pin.integrate(m, q, xi3), v3)
+                a3, r3 = stage(t + 0.5 * h, pin.integrate(m, q, xi3), v3, None if r1 is None else xa + 0.5 * h * r2)
                 k3 = chart_rate(q, xi3, v3)
                 v4 = v + h * a3
                 xi4 = h * k3
-                a4 = accel(t + h, pin.integrate(m, q, xi4), v4)
+                a4, r4 = stage(t + h, pin.integrate(m, q, xi4), v4, None if r1 is None else xa + h * r3)
                 k4 = chart_rate(q, xi4, v4)
                 q = pin.integrate(m, q, (h / 6.0) * (v + 2.0 * (k2 + k3) + k4))
                 v = v + (h / 6.0) * (a1 + 2.0 * (a2 + a3) + a4)
+                if cont:
+                    xa = actuation.project(t, h, xa + (h / 6.0) * (r1 + 2.0 * (r2 + r3) + r4))
                 # res: residual of the RK4 result before its projection, an upper bound of the projected
                 # state's residual (one Newton step from res leaves ~res^2)
                 q, v, res = robot.project(q, v)
@@ -343,10 +360,12 @@ def simulate(
                     failure = diverged(t, f"loop-closure residual {res:.3g} m exceeds {residual_tol:g} m")
                     break
                 a = accel(t, q, v, d1)
+                if cont:
+                    xa = actuation.project(t, dt, xa + dt * actuation.rate(t, q, v, xa, command))
                 v = v + dt * a
                 q = pin.integrate(m, q, dt * v)
                 res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
-            if actuation is not None:  # actuator states over the step, from the state at its start
+            if actuation is not None and not cont:  # discrete actuator states over the step, from its start
                 xa = actuation.step(t, h, Q[k], V[k], xa, command)
             if bar is not None:
                 bar.update(1)

@@ -1,0 +1,132 @@
+"""Robust link-space tracking controllers of Kim, Kang & Lee (2000), sections III and IV.
+
+Link-space dynamics ``M1 y'' + C1 y' + G1 = u`` (y the six leg extensions [m], u the leg forces
+[N]); tracking error ``e = y - y_d``, ``z = [e; e']``.
+
+**Type I** (quadratic Lyapunov function, section III)::
+
+    z' = A z + B u + dB u + Phi,     A = [[0, I], [0, 0]],   B = [0; M0^-1]     (M0 = nominal M1 at home)
+    u  = -K z + p,                   K = [Kp  Kv],   A_bar = A - B K Hurwitz,   P A_bar + A_bar^T P = -Q
+    mu = B^T P z,    p = -rho mu / |mu|   if rho |mu| > eps,   else  -rho^2 mu / eps
+
+with the bound (Corless-Leitmann; E = M0 M1^-1 - I the input uncertainty, h = M0 phi the matched
+remainder, ``|E| <= rho_E < 1``)::
+
+    rho(e, e') = (a_h + b_h (|e'| + v_d)^2 + rho_E |K z|) / (1 - rho_E)  >=  (|h| + rho_E |K z|) / (1 - rho_E)
+
+**Type II** (geometry-based Lyapunov function, no M1^-1, section IV)::
+
+    u = -Kp e - Kv e' + p1,    s = e' + S1 e,    mu1 = rho1 s,
+    p1 = -rho1 mu1 / |mu1|   if |mu1| > eps1,   else  -rho1 mu1 / eps1
+    rho1(e, e') = m_max (|S1| |e'| + a_d) + c_C (|e'| + v_d) (|S1| |e| + v_d) + g_max  >=  |psi1|,
+    psi1 = -M1 (y''_d - S1 e') - C1 (y'_d - S1 e) - G1
+
+The bound constants (a_h, b_h, rho_E, m_max, c_C, g_max: sup of |M0 phi| pieces, |M0 M1^-1 - I|,
+|M1|, |C1(q, w)| / |w|, |G1| over the declared uncertainty set and the reference's poses; v_d, a_d:
+sup of |y'_d|, |y''_d| over the reference) come from the design step of the family that runs them
+(``p2us_pin.families.stewart.design``), as do P and B^T P: the controllers evaluate the laws only,
+with no model terms at run time (``consumes = "none"``). Gains: ``kp`` [N/m], ``kv`` [N s/m]
+(scalars or one per leg), ``q_e``, ``q_v`` (Q = diag(q_e I, q_v I), Type I), ``s1`` [1/s] (Type II),
+``eps`` (boundary layer, in the units of rho |mu|) or ``layer`` (> 0: the boundary layer given instead by
+the damping gain the robust term amounts to inside it, as a multiple of ``kv``: the design step turns
+it into ``eps = rho(0)^2 g / (layer kv)``, g the velocity weight of mu, so the layer does not change
+when the declared uncertainty set does; the eps used is in the design record).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._gains import as_list, parse_gains
+from .base import Controller
+from .registry import register
+
+
+def _needs_design(name: str, design) -> dict:
+    if design is None:
+        raise ValueError(f"controller '{name}' needs its design (bounds computed from the declared uncertainty set): "
+                         "run it in a stewart_tracking scenario, whose [uncertainty] table declares the set")
+    return dict(design)
+
+
+@register
+class RobustTypeI(Controller):
+    """Type I robust control (quadratic Lyapunov function); see the module docstring."""
+
+    name = "TypeI"
+    consumes = "none"
+    #: which design step of the family computes this controller's bounds
+    DESIGN = "type1"
+    GAINS = {"kp": 5e5, "kv": 3e4, "q_e": 1e4, "q_v": 1.0, "eps": 1.0, "layer": 0.0}
+
+    def __init__(self, gains: dict | None = None, na: int = 6, design: dict | None = None):
+        super().__init__()
+        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer",))
+        d = _needs_design(self.name, design)
+        self.kp, self.kv = self.gains["kp"], self.gains["kv"]
+        self.eps = float(d.get("eps", self.gains["eps"][0]))
+        self.BtP = np.asarray(d["BtP"], float).reshape(na, 2 * na)
+        self.rho_E, self.a_h, self.b_h, self.v_d = (float(d[k]) for k in ("rho_E", "a_h", "b_h", "v_d"))
+        self.design = d
+        self.rho = 0.0
+
+    def bound(self, e: np.ndarray, de: np.ndarray) -> float:
+        """rho(e, e') [N] (see the module docstring)."""
+        Kz = np.sqrt(np.sum((self.kp * e + self.kv * de) ** 2))
+        sp = np.sqrt(de @ de) + self.v_d
+        return (self.a_h + self.b_h * sp * sp + self.rho_E * Kz) / (1.0 - self.rho_E)
+
+    def compute(self, t, dt, state, terms, ref):
+        e = state.qa - ref.qa
+        de = state.va - ref.va
+        rho = self.bound(e, de)
+        self.rho = rho
+        mu = self.BtP @ np.concatenate([e, de])
+        nm = np.sqrt(mu @ mu)
+        p = -rho * mu / nm if rho * nm > self.eps else -(rho * rho / self.eps) * mu
+        return -self.kp * e - self.kv * de + p
+
+    def params(self) -> dict:
+        return as_list(self.gains)
+
+
+@register
+class RobustTypeII(Controller):
+    """Type II robust control (geometry-based Lyapunov function, no M1^-1); see the module docstring."""
+
+    name = "TypeII"
+    consumes = "none"
+    DESIGN = "type2"
+    GAINS = {"kp": 5e5, "kv": 3e4, "s1": 16.7, "eps": 1.0, "layer": 0.0}
+
+    def __init__(self, gains: dict | None = None, na: int = 6, design: dict | None = None):
+        super().__init__()
+        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer",))
+        d = _needs_design(self.name, design)
+        self.kp, self.kv, self.s1 = self.gains["kp"], self.gains["kv"], self.gains["s1"]
+        self.s1max = float(np.max(self.s1))
+        self.eps = float(d.get("eps", self.gains["eps"][0]))
+        self.m_max, self.c_C, self.g_max, self.a_d, self.v_d = (float(d[k]) for k in
+                                                               ("m_max", "c_C", "g_max", "a_d", "v_d"))
+        self.design = d
+        self.rho = 0.0
+
+    def bound(self, e: np.ndarray, de: np.ndarray) -> float:
+        """rho1(e, e') [N] (see the module docstring)."""
+        ne, nde = np.sqrt(e @ e), np.sqrt(de @ de)
+        return (self.m_max * (self.s1max * nde + self.a_d) + self.c_C * (nde + self.v_d) * (self.s1max * ne + self.v_d)
+                + self.g_max)
+
+    def compute(self, t, dt, state, terms, ref):
+        e = state.qa - ref.qa
+        de = state.va - ref.va
+        rho = self.bound(e, de)
+        self.rho = rho
+        s = de + self.s1 * e
+        mu = rho * s
+        nm = np.sqrt(mu @ mu)
+        p = -rho * mu / nm if nm > self.eps else -(rho / self.eps) * mu
+        return -self.kp * e - self.kv * de + p
+
+    def params(self) -> dict:
+        return as_list(self.gains)
