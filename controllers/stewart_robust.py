@@ -61,7 +61,8 @@ class RobustTypeI(Controller):
 
     def __init__(self, gains: dict | None = None, na: int = 6, design: dict | None = None):
         super().__init__()
-        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer",))
+        # kp, kv >= 0 here: the design step rejects gains that leave A - BK not Hurwitz
+        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer", "kp", "kv"))
         d = _needs_design(self.name, design)
         self.kp, self.kv = self.gains["kp"], self.gains["kv"]
         self.eps = float(d.get("eps", self.gains["eps"][0]))
