@@ -202,8 +202,8 @@ class ClaimSection(Strict):
     """``[claim]``: the paper's qualitative claim as a ratio test (the paper gives figures only)."""
 
     baseline: str = Field(default="PD", description="label of the controller the others are compared with")
-    robust: list[str] = Field(default_factory=lambda: ["Type I", "Type II"],
-                              description="labels of the controllers the claim is about")
+    robust: list[str] = Field(default_factory=list, description="labels of the controllers the claim is about "
+                                                                "(default: every robust controller, Type I / II)")
     metric: Literal["leg_rms", "leg_max", "leg_ss", "position_rms", "position_ss", "orientation_rms",
                     "orientation_ss"] = "leg_rms"
     ratio: float = Field(default=2.0, gt=1.0, description="'clearly better': baseline / controller >= ratio")

@@ -122,7 +122,7 @@ def type1_design(label: str, gains: dict, bounds: dict, refb: dict) -> dict:
     g = float(np.abs(np.diag(BtP[:, na:])).mean())
     eps = rho0**2 * g / (layer * float(kv.mean())) if layer > 0 else float(np.asarray(gains["eps"]).ravel()[0])
     Keq = rho0**2 / eps * BtP
-    return {"BtP": BtP.tolist(), "rho_E": bounds["rho_E"], "a_h": a_h, "b_h": b_h, "v_d": refb["v_d"],
+    return {"BtP": BtP.tolist(), "P": P.tolist(), "rho_E": bounds["rho_E"], "a_h": a_h, "b_h": b_h, "v_d": refb["v_d"],
             "eps": eps, "P_eigenvalues": [float(pev[0]), float(pev[-1])], "lyapunov_residual":
                 float(np.abs(P @ Abar + Abar.T @ P + Q).max()), "Abar_max_real": worst, "rho_at_zero": rho0,
             "layer_kp_equivalent": float(np.abs(np.diag(Keq[:, :na])).mean()),

@@ -56,8 +56,12 @@ class StewartTrackingKind(ScenarioKind):
                                   f"(runs: {', '.join(sorted(labels))})")
         cl = cfg.claim
         names = [c.display for c in cfg.controllers]
-        for lab in [cl.baseline, *cl.robust]:
-            if lab and lab not in names:
+        if not cl.robust:
+            cl.robust = [c.display for i, c in enumerate(cfg.controllers)
+                         if getattr(build.controller_class(c, i), "DESIGN", None)]
+        asked = list(cl.robust) + ([cl.baseline] if "baseline" in cl.model_fields_set else [])
+        for lab in asked:
+            if lab not in names:
                 from ...core.config.base import did_you_mean
 
                 raise ConfigError(f"claim: no controller labelled {lab!r}{did_you_mean(lab, names)} "
