@@ -42,9 +42,9 @@ def test_rated_flow_at_rated_drop():
     """Q = K_q x_v sqrt(dP per land): the rated flow at full spool and half the rated drop per land,
     within the 0.3 % of the laminar regularisation; linear (laminar) near dP = 0."""
     q = HP.Kq * orifice(0.5 * HP.rated_drop, HP.transition_pressure)
-    assert abs(q - 50 * LPM) / (50 * LPM) < 3e-3
+    assert abs(q - 60 * LPM) / (60 * LPM) < 3e-3
     assert HP.Kq * orifice(HP.supply_pressure, HP.transition_pressure) == pytest.approx(
-        50 * LPM * np.sqrt(HP.supply_pressure / (0.5 * HP.rated_drop)), rel=1e-3)
+        60 * LPM * np.sqrt(HP.supply_pressure / (0.5 * HP.rated_drop)), rel=1e-3)
     dp = 1e2
     assert orifice(dp, HP.transition_pressure) == pytest.approx(dp / np.sqrt(HP.transition_pressure), rel=1e-6)
     assert orifice(-dp, HP.transition_pressure) == -orifice(dp, HP.transition_pressure)

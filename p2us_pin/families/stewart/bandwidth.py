@@ -102,7 +102,7 @@ def force_loop_bandwidth(hp: HydraulicParams, kappa: float, mass: float, load: f
                          amplitude: float = 2e3, periods: int = 3, dt: float = 1e-3, control_dt: float = 1e-3,
                          dfd: bool = True, dfd_tau: float = 2e-3, lead: float = 0.0) -> dict:
     """Gain and phase of F / F_d over ``freqs`` [Hz]; -3 dB and -90 deg frequencies [Hz]."""
-    freqs = np.asarray(freqs if freqs is not None else [1, 2, 5, 10, 15, 20, 30, 40, 60, 80, 100], float)
+    freqs = np.asarray(freqs if freqs is not None else [1, 2, 5, 10, 20, 30, 40, 60, 80, 100, 150, 200, 300], float)
     gain, phase = [], []
     for f in freqs:
         w = 2 * np.pi * f

@@ -60,7 +60,7 @@ class PoseReference(Strict):
                                        description="sinusoid: surge, sway, heave amplitudes [m]")
     rotation_deg: list[float] = Field(default_factory=lambda: [5.0, 5.0, 5.0],
                                       description="sinusoid: roll, pitch, yaw amplitudes [deg]")
-    frequency_hz: list[float] = Field(default_factory=lambda: [0.5, 0.4, 0.8, 0.3, 0.25, 0.2])
+    frequency_hz: list[float] = Field(default_factory=lambda: [0.5, 0.4, 0.6, 0.3, 0.25, 0.2])
     phase_deg: list[float] = Field(default_factory=lambda: [0.0] * 6)
     ramp_s: float = Field(default=1.0, ge=0.0, description="sinusoid: ramp-in of the amplitudes [s]")
     steps: list[StepTarget] = Field(default_factory=list, description="steps: the targets, in time order")

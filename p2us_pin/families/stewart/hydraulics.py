@@ -51,7 +51,7 @@ class HydraulicParams:
     rod: float = 0.035
     half_stroke: float = 0.35
     dead_volume: float = 1.5e-4
-    rated_flow: float = 50 * LPM
+    rated_flow: float = 60 * LPM
     rated_drop: float = 7e6
     spool_tau: float = 3e-3
     leakage: float = 2e-13
@@ -170,6 +170,14 @@ class HydraulicActuation(_LegActuation):
         self.p = p
         self._c = (p.supply_pressure, p.return_pressure, p.bulk_modulus, p.A1, p.A2, p.Kq, p.leakage,
                    p.transition_pressure, p.spool_tau, p.friction, p.dead_volume, p.half_stroke)
+        Ps, Pr = p.supply_pressure, p.return_pressure
+        # the two lands' pressure drops as a (2, n) block: x_v >= 0: [Ps - P1, P2 - Pr]; x_v < 0: [P1 - Pr, Ps - P2]
+        self._lp_c, self._ln_c = np.array([[Ps], [-Pr]]), np.array([[-Pr], [Ps]])
+        self._l_s = np.array([[-1.0], [1.0]])
+        # chamber volumes V = V_d + A (h +- y) = cV + sV y, piston flows sP y', valve flow signs (+Q_A, -Q_B)
+        self._cV = np.array([[p.dead_volume + p.A1 * p.half_stroke], [p.dead_volume + p.A2 * p.half_stroke]])
+        self._sV = np.array([[p.A1], [-p.A2]])
+        self._sP = np.array([[-p.A1], [p.A2]])
         self.reset_events()
 
     def reset_events(self, n: int = 6, dt: float = 0.0):
@@ -190,18 +198,17 @@ class HydraulicActuation(_LegActuation):
         return np.concatenate([np.zeros(self.n), P1, P2])
 
     def rate(self, t, q, v, xa, u):
-        Ps, Pr, beta, A1, A2, Kq, CL, pt, tau, _, Vd, h = self._c
+        beta, Kq, CL, pt, tau = self._c[2], self._c[5], self._c[6], self._c[7], self._c[8]
         n = self.n
-        xv, P1, P2 = xa[:n], xa[n:2 * n], xa[2 * n:]
+        xv = xa[:n]
+        P = xa[n:].reshape(2, n)  # rows P1, P2
         y, yd = q[self._iq], v[self._iv]
-        pos = xv >= 0.0
-        QA = Kq * xv * orifice(np.where(pos, Ps - P1, P1 - Pr), pt)
-        QB = Kq * xv * orifice(np.where(pos, P2 - Pr, Ps - P2), pt)
-        QL = CL * (P1 - P2)
-        dP1 = beta / (Vd + A1 * (h + y)) * (QA - A1 * yd - QL)
-        dP2 = beta / (Vd + A2 * (h - y)) * (A2 * yd + QL - QB)
-        dxv = (np.clip(u, -1.0, 1.0) - xv) / tau
-        return np.concatenate([dxv, dP1, dP2])
+        drop = np.where(xv >= 0.0, self._lp_c + self._l_s * P, self._ln_c - self._l_s * P)
+        Q = (Kq * xv) * (drop / np.sqrt(np.sqrt(drop * drop + pt * pt)))  # rows Q_A, Q_B (orifice law)
+        QL = CL * (P[0] - P[1])
+        flow = self._l_s * (QL - Q) + self._sP * yd  # rows: Q_A - A1 y' - Q_L, -Q_B + A2 y' + Q_L
+        dP = (beta / (self._cV + self._sV * y)) * flow
+        return np.concatenate([(np.clip(u, -1.0, 1.0) - xv) / tau, dP.ravel()])
 
     def force(self, t, q, v, xa, u):
         n = self.n

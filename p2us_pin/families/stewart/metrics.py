@@ -9,8 +9,10 @@ roll, pitch, yaw [rad]; rpy differences wrapped to (-pi, pi]) on the log's time 
   ``orientation_rms``: RMS of |p - p_d| [m] and of |rpy - rpy_d| [rad]; ``..._ss`` the same over the window;
 * forces: RMS and peak per leg [N] (the actuator efforts applied, end stops included);
 * hydraulics (when the log has actuator states): chamber pressure range per leg [Pa], valve
-  saturation time per leg (|u| >= 1) [s] and its fraction of the run (mean over legs), the time
-  clamped at supply (relief) and at return (cavitation guard) per leg and chamber [s];
+  saturation time per leg (|u| >= 1) [s] and its fraction of the run (mean over legs), also after
+  the take-over (``valve_saturation_fraction_tracking``, t >= ``takeover`` s: every run starts from
+  the same rest pressures, which hold the plant's weight whatever the controller's first command),
+  the time clamped at supply (relief) and at return (cavitation guard) per leg and chamber [s];
 * ``end_stop_s``: time each leg spends on its cushion (|y| > end_stop) [s].
 """
 
@@ -34,7 +36,11 @@ def pose_error(x: np.ndarray, x_ref: np.ndarray) -> np.ndarray:
     return E
 
 
-def stewart_metrics(log, legs: list[str], window: float, end_stop: float, hydraulic: bool, events: dict | None = None) -> dict:
+TAKEOVER_S = 0.5
+
+
+def stewart_metrics(log, legs: list[str], window: float, end_stop: float, hydraulic: bool, events: dict | None = None,
+                    takeover: float = TAKEOVER_S) -> dict:
     t = np.asarray(log.t, float)
     ok = np.all(np.isfinite(log.qa), axis=1) & np.all(np.isfinite(log.x), axis=1)
     t = t[ok]
@@ -67,6 +73,8 @@ def stewart_metrics(log, legs: list[str], window: float, end_stop: float, hydrau
         sat = np.abs(u) >= 1.0
         out["valve_saturation_s"] = (sat.sum(axis=0) * dt).tolist()
         out["valve_saturation_fraction"] = float(sat.mean())
+        late = t >= takeover
+        out["valve_saturation_fraction_tracking"] = float(sat[late].mean()) if late.any() else 0.0
         out["valve_command_max"] = float(np.abs(u).max())
     if events:
         out.update(events)

@@ -75,10 +75,12 @@ def hydraulic_figures(cfg, nominal, hs) -> dict:
            "usual_mass_kg": m_plat / 6.0, "modal_hz": modal_frequencies(t.M, hp).tolist()}
     if cfg.outputs.bandwidth:
         a = cfg.actuation
-        out["force_loop"] = force_loop_bandwidth(hp, a.kappa, float(np.mean(np.diag(t.M))), float(np.mean(t.G)),
-                                                 dt=cfg.simulation.dt, control_dt=cfg.simulation.control_dt,
-                                                 dfd=a.dfd, dfd_tau=a.dfd_tau,
-                                                 lead=hp.spool_tau if a.spool_lead else 0.0)
+        for key, lead in (("force_loop", hp.spool_tau if a.spool_lead else 0.0), ("force_loop_no_lead", 0.0)):
+            if key == "force_loop_no_lead" and not a.spool_lead:
+                continue
+            out[key] = force_loop_bandwidth(hp, a.kappa, float(np.mean(np.diag(t.M))), float(np.mean(t.G)),
+                                            dt=cfg.simulation.dt, control_dt=cfg.simulation.control_dt,
+                                            dfd=a.dfd, dfd_tau=a.dfd_tau, lead=lead)
     return out
 
 
@@ -187,12 +189,15 @@ def _hydraulics(m) -> list[str]:
          f"linearised at home, eig(M1^-1 k_h)): " + ", ".join(_fmt(f) for f in h["modal_hz"]) + " Hz: the lowest "
          f"is {_fmt(h['usual_hz'] / h['modal_hz'][0])} times below the usual estimate (the legs are inclined and the "
          "rotational inertia loads them).", ""]
-    fl = h.get("force_loop")
-    if fl:
-        L += [f"Force loop on one leg (mass {_fmt(fl['mass'])} kg, load {_fmt(fl['load'])} N, kappa {_fmt(fl['kappa'])} 1/s, "
-              f"spool lead {_fmt(fl['lead'])} s), F / F_d for F_d = load + {_fmt(fl['amplitude'])} sin(2 pi f t): "
-              f"-3 dB at {_fmt(fl['f_3db_hz']) if fl['f_3db_hz'] else 'above ' + _fmt(fl['freqs_hz'][-1])} Hz, "
-              f"-90 deg at {_fmt(fl['f_90deg_hz']) if fl['f_90deg_hz'] else 'above ' + _fmt(fl['freqs_hz'][-1])} Hz.", "",
+    for key, what in (("force_loop", "as configured"), ("force_loop_no_lead", "the same loop without the spool lead")):
+        fl = h.get(key)
+        if not fl:
+            continue
+        above = f"above {_fmt(fl['freqs_hz'][-1])}"
+        L += [f"Force loop on one leg, {what} (mass {_fmt(fl['mass'])} kg, load {_fmt(fl['load'])} N, kappa "
+              f"{_fmt(fl['kappa'])} 1/s, spool lead {_fmt(fl['lead'])} s), F / F_d for F_d = load + {_fmt(fl['amplitude'])} "
+              f"sin(2 pi f t): -3 dB at {_fmt(fl['f_3db_hz']) if fl['f_3db_hz'] else above} Hz, -90 deg at "
+              f"{_fmt(fl['f_90deg_hz']) if fl['f_90deg_hz'] else above} Hz.", "",
               "| f [Hz] | " + " | ".join(_fmt(f) for f in fl["freqs_hz"]) + " |", "|---|" + "---|" * len(fl["freqs_hz"]),
               "| gain | " + " | ".join(f"{g:.3f}" for g in fl["gain"]) + " |",
               "| phase [deg] | " + " | ".join(f"{p:.1f}" for p in fl["phase_deg"]) + " |", ""]
