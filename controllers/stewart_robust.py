@@ -42,6 +42,23 @@ from .base import Controller
 from .registry import register
 
 
+class _LayerRecord:
+    """Where the error sat relative to the boundary layer: the largest rho |mu| / eps seen and the
+    fraction of control ticks outside the layer (> 1), for the run's record."""
+
+    def _reset_layer(self) -> None:
+        self.layer_max, self._ticks, self._outside = 0.0, 0, 0
+
+    def _record_layer(self, ratio: float) -> None:
+        self.layer_max = max(self.layer_max, ratio)
+        self._ticks += 1
+        self._outside += ratio > 1.0
+
+    def diagnostics(self) -> dict:
+        return {"layer_ratio_max": self.layer_max,
+                "outside_layer_fraction": self._outside / self._ticks if self._ticks else 0.0}
+
+
 def _needs_design(name: str, design) -> dict:
     if design is None:
         raise ValueError(f"controller '{name}' needs its design (bounds computed from the declared uncertainty set): "
@@ -50,7 +67,7 @@ def _needs_design(name: str, design) -> dict:
 
 
 @register
-class RobustTypeI(Controller):
+class RobustTypeI(_LayerRecord, Controller):
     """Type I robust control (quadratic Lyapunov function); see the module docstring."""
 
     name = "TypeI"
@@ -70,6 +87,11 @@ class RobustTypeI(Controller):
         self.rho_E, self.a_h, self.b_h, self.v_d = (float(d[k]) for k in ("rho_E", "a_h", "b_h", "v_d"))
         self.design = d
         self.rho = 0.0
+        self._reset_layer()
+
+    def reset(self) -> None:
+        super().reset()
+        self._reset_layer()
 
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho(e, e') [N] (see the module docstring)."""
@@ -84,6 +106,7 @@ class RobustTypeI(Controller):
         self.rho = rho
         mu = self.BtP @ np.concatenate([e, de])
         nm = np.sqrt(mu @ mu)
+        self._record_layer(rho * nm / self.eps)
         p = -rho * mu / nm if rho * nm > self.eps else -(rho * rho / self.eps) * mu
         return -self.kp * e - self.kv * de + p
 
@@ -92,7 +115,7 @@ class RobustTypeI(Controller):
 
 
 @register
-class RobustTypeII(Controller):
+class RobustTypeII(_LayerRecord, Controller):
     """Type II robust control (geometry-based Lyapunov function, no M1^-1); see the module docstring."""
 
     name = "TypeII"
@@ -111,6 +134,11 @@ class RobustTypeII(Controller):
                                                                ("m_max", "c_C", "g_max", "a_d", "v_d"))
         self.design = d
         self.rho = 0.0
+        self._reset_layer()
+
+    def reset(self) -> None:
+        super().reset()
+        self._reset_layer()
 
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho1(e, e') [N] (see the module docstring)."""
@@ -126,6 +154,7 @@ class RobustTypeII(Controller):
         s = de + self.s1 * e
         mu = rho * s
         nm = np.sqrt(mu @ mu)
+        self._record_layer(nm / self.eps)
         p = -rho * mu / nm if nm > self.eps else -(rho / self.eps) * mu
         return -self.kp * e - self.kv * de + p
 

@@ -60,6 +60,7 @@ def test_run_writes_the_results_folder(tmp_path):
               "relief_s", "cavitation_s", "end_stop_s"):
         assert k in hyd, k
     assert len(hyd["leg"]["rms"]) == 6 and len(hyd["dof"]["ss"]) == 6
+    assert 0 < hyd["layer_ratio_max"] and 0 <= hyd["outside_layer_fraction"] <= 1  # the robust law's record
     assert m["design"]["Type II"]["rho_at_zero"] > 0 and m["hydraulics"]["modal_hz"][0] > 5
     assert {r["controller"] for r in m["claim"]} == {"PD", "Type II"}
     for f in ("config.toml", "report.md", "scene.html", "leg_error.png", "task_error.png", "forces.png",

@@ -121,6 +121,9 @@ class StewartTrackingKind(ScenarioKind):
             log, failure = exc.log, f"{spec.label}: {exc}"
         m = stewart_metrics(log, geom.legs, s.steady_window_s, hp.end_stop if hp else cfg.hydraulics.end_stop,
                             mode == "hydraulic", act.events())
+        outer = getattr(ctrl, "outer", ctrl)
+        if hasattr(outer, "diagnostics"):  # robust laws: how far the error went relative to the boundary layer
+            m.update(outer.diagnostics())
         log.meta["controller"] = {"name": cfg.controllers[i].name, "gains": ctrl.params()}
         log.meta["actuation"] = act.params()
         return {"label": spec.label, "metrics": m, "failure": failure, "log": log, "wall_s": float(log.wall_s),

@@ -131,8 +131,13 @@ def _design(m) -> list[str]:
     for lab, x in d.items():
         L.append(f"| {lab} | {_fmt(x.get('rho_at_zero'))} | {_fmt(x.get('eps'))} | {_fmt(x.get('layer_kp_equivalent'))} "
                  f"| {_fmt(x.get('layer_kv_equivalent'))} |")
-    L += [""]
-    return L
+    L += ["", "Where the errors went relative to the boundary layers (largest rho |mu| / eps over the run; "
+          "fraction of control ticks outside the layer, where the robust term saturates at rho):", "",
+          "| run | max rho \\|mu\\| / eps | time outside the layer |", "|---|---|---|"]
+    for lab, x in (m.get("controllers") or {}).items():
+        if "layer_ratio_max" in x:
+            L.append(f"| {lab} | {_fmt(x['layer_ratio_max'])} | {_fmt(100 * x['outside_layer_fraction'])} % |")
+    return L + [""]
 
 
 def _claim(cfg, rows) -> list[str]:
