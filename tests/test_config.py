@@ -183,7 +183,7 @@ def test_documented_examples_validate():
     import re
 
     blocks = re.findall(r"```toml\n(.*?)```", (ROOT / "docs" / "configs.md").read_text(), re.S)
-    assert len(blocks) == 4
+    assert len(blocks) == 5
     main = tomllib.loads(blocks[0])
     cfg = validate_config(main)
     assert [c.display for c in cfg.controllers] == ["FL", "PD-stiff"]
@@ -192,6 +192,8 @@ def test_documented_examples_validate():
     cfg = validate_config(planned)
     assert cfg.reference.kind == "hsa" and cfg.study.levels == [0.05, 0.15, 0.25, 0.35]
     assert cfg.comparison.source == "mazare2019" and cfg.comparison.case == "maneuver1"
+    stewart = validate_config(tomllib.loads(blocks[4]))  # the stewart_tracking block, on its own
+    assert stewart.scenario.kind == "stewart_tracking" and stewart.controllers[1].display == "Type II"
 
 
 def test_file_reference_becomes_an_explicit_spline(tmp_path):

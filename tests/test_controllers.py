@@ -95,7 +95,7 @@ def test_gain_validation_messages():
         make_controller("XYZ", {}, 3)
     c = make_controller("abs", {"lam": [3.0, 3.1, 3.2]}, 3)  # case-insensitive, per-axis gains
     assert c.params()["lam"] == [3.0, 3.1, 3.2]
-    assert set(CONTROLLERS) == {"FL", "SM", "ABS", "PD", "PID", "walker_qp"}
+    assert set(CONTROLLERS) == {"FL", "SM", "ABS", "PD", "PID", "walker_qp", "TypeI", "TypeII"}
     for cls in CONTROLLERS.values():
         assert cls.GAINS and all(isinstance(v, float) for v in cls.GAINS.values())
 
