@@ -42,9 +42,33 @@ from .base import Controller
 from .registry import register
 
 
-class _LayerRecord:
-    """Where the error sat relative to the boundary layer: the largest rho |mu| / eps seen and the
-    fraction of control ticks outside the layer (> 1), for the run's record."""
+def _needs_design(name: str, design) -> dict:
+    if design is None:
+        raise ValueError(f"controller '{name}' needs its design (bounds computed from the declared uncertainty set): "
+                         "run it in a stewart_tracking scenario, whose [uncertainty] table declares the set")
+    return dict(design)
+
+
+class _RobustLaw(Controller):
+    """Shared part of Type I and II: gains, the design numbers, the boundary layer, and the record of
+    where the error sat relative to it (the largest rho |mu| / eps seen, the fraction of control ticks
+    outside the layer)."""
+
+    consumes = "none"
+    NONNEGATIVE: tuple = ("layer",)
+
+    def __init__(self, gains: dict | None, na: int, design: dict | None):
+        super().__init__()
+        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=self.NONNEGATIVE)
+        self.design = _needs_design(self.name, design)
+        self.kp, self.kv = self.gains["kp"], self.gains["kv"]
+        self.eps = float(self.design.get("eps", self.gains["eps"][0]))
+        self.rho = 0.0
+        self._reset_layer()
+
+    def reset(self) -> None:
+        super().reset()
+        self._reset_layer()
 
     def _reset_layer(self) -> None:
         self.layer_max, self._ticks, self._outside = 0.0, 0, 0
@@ -58,40 +82,26 @@ class _LayerRecord:
         return {"layer_ratio_max": self.layer_max,
                 "outside_layer_fraction": self._outside / self._ticks if self._ticks else 0.0}
 
-
-def _needs_design(name: str, design) -> dict:
-    if design is None:
-        raise ValueError(f"controller '{name}' needs its design (bounds computed from the declared uncertainty set): "
-                         "run it in a stewart_tracking scenario, whose [uncertainty] table declares the set")
-    return dict(design)
+    def params(self) -> dict:
+        return as_list(self.gains)
 
 
 @register
-class RobustTypeI(_LayerRecord, Controller):
+class RobustTypeI(_RobustLaw):
     """Type I robust control (quadratic Lyapunov function); see the module docstring."""
 
     name = "TypeI"
-    consumes = "none"
     #: which design step of the family computes this controller's bounds
     DESIGN = "type1"
     GAINS = {"kp": 5e5, "kv": 3e4, "q_e": 1e4, "q_v": 1.0, "eps": 1.0, "layer": 0.0}
+    # kp, kv >= 0 here: the design step rejects gains that leave A - BK not Hurwitz
+    NONNEGATIVE = ("layer", "kp", "kv")
 
     def __init__(self, gains: dict | None = None, na: int = 6, design: dict | None = None):
-        super().__init__()
-        # kp, kv >= 0 here: the design step rejects gains that leave A - BK not Hurwitz
-        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer", "kp", "kv"))
-        d = _needs_design(self.name, design)
-        self.kp, self.kv = self.gains["kp"], self.gains["kv"]
-        self.eps = float(d.get("eps", self.gains["eps"][0]))
+        super().__init__(gains, na, design)
+        d = self.design
         self.BtP = np.asarray(d["BtP"], float).reshape(na, 2 * na)
         self.rho_E, self.a_h, self.b_h, self.v_d = (float(d[k]) for k in ("rho_E", "a_h", "b_h", "v_d"))
-        self.design = d
-        self.rho = 0.0
-        self._reset_layer()
-
-    def reset(self) -> None:
-        super().reset()
-        self._reset_layer()
 
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho(e, e') [N] (see the module docstring)."""
@@ -110,35 +120,22 @@ class RobustTypeI(_LayerRecord, Controller):
         p = -rho * mu / nm if rho * nm > self.eps else -(rho * rho / self.eps) * mu
         return -self.kp * e - self.kv * de + p
 
-    def params(self) -> dict:
-        return as_list(self.gains)
-
 
 @register
-class RobustTypeII(_LayerRecord, Controller):
+class RobustTypeII(_RobustLaw):
     """Type II robust control (geometry-based Lyapunov function, no M1^-1); see the module docstring."""
 
     name = "TypeII"
-    consumes = "none"
     DESIGN = "type2"
     GAINS = {"kp": 5e5, "kv": 3e4, "s1": 16.7, "eps": 1.0, "layer": 0.0}
 
     def __init__(self, gains: dict | None = None, na: int = 6, design: dict | None = None):
-        super().__init__()
-        self.gains = parse_gains(self.name, self.GAINS, gains, na, nonnegative=("layer",))
-        d = _needs_design(self.name, design)
-        self.kp, self.kv, self.s1 = self.gains["kp"], self.gains["kv"], self.gains["s1"]
+        super().__init__(gains, na, design)
+        d = self.design
+        self.s1 = self.gains["s1"]
         self.s1max = float(np.max(self.s1))
-        self.eps = float(d.get("eps", self.gains["eps"][0]))
         self.m_max, self.c_C, self.g_max, self.a_d, self.v_d = (float(d[k]) for k in
                                                                ("m_max", "c_C", "g_max", "a_d", "v_d"))
-        self.design = d
-        self.rho = 0.0
-        self._reset_layer()
-
-    def reset(self) -> None:
-        super().reset()
-        self._reset_layer()
 
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho1(e, e') [N] (see the module docstring)."""
@@ -157,6 +154,3 @@ class RobustTypeII(_LayerRecord, Controller):
         self._record_layer(nm / self.eps)
         p = -rho * mu / nm if nm > self.eps else -(rho / self.eps) * mu
         return -self.kp * e - self.kv * de + p
-
-    def params(self) -> dict:
-        return as_list(self.gains)

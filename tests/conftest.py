@@ -3,8 +3,11 @@ reference planners, comparison sources), as the command line does."""
 
 from __future__ import annotations
 
+import math
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import p2us_pin.api  # noqa: F401  (registration of the bundled families)
@@ -24,3 +27,27 @@ def p2us_robot():
     import p2us_pin as pp
 
     return pp.load_robot("p2us")
+
+
+def stewart_generator() -> dict:
+    """The generator's Stewart parameters (tools/generate_urdf.py), read independently of the URDF."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from generate_urdf import STEWART
+    finally:
+        sys.path.pop(0)
+    return STEWART
+
+
+def stewart_joint_points(g: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(B, P): base joint points (world) and platform joint points (platform frame), (6, 3) each, from
+    the generator's circle radii and pair spacings."""
+    B, P = [], []
+    for i in range(6):
+        pair, sgn = divmod(i, 2)
+        sgn = 1 if sgn else -1
+        ab = 2 * math.pi * pair / 3 + sgn * g["half_b"]
+        ap = 2 * math.pi * pair / 3 + sgn * (math.pi / 3 - g["half_p"])
+        B.append(g["Rb"] * np.array([math.cos(ab), math.sin(ab), 0.0]))
+        P.append(g["Rp"] * np.array([math.cos(ap), math.sin(ap), 0.0]))
+    return np.array(B), np.array(P)

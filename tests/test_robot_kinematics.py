@@ -11,8 +11,6 @@ Seed: ``SEED = 11``.
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +19,6 @@ import p2us_pin as pp
 from p2us_pin.core.workspace import workspace_check
 
 SEED = 11
-from conftest import ROOT  # noqa: E402  (the repository root)
 
 
 def _box(robot):
@@ -108,20 +105,10 @@ def _rot(rpy):
 
 def test_stewart_closed_form_matches_leg_length_formula():
     """q_i = |R(alpha, beta, gamma) P_i + D - B_i| - |P_i + D_home - B_i| (leg extension about home)."""
-    sys.path.insert(0, str(ROOT / "tools"))
-    try:
-        from generate_urdf import STEWART as g
-    finally:
-        sys.path.pop(0)
-    B, P = [], []
-    for i in range(6):
-        pair, sgn = divmod(i, 2)
-        sgn = 1 if sgn else -1
-        ab = 2 * math.pi * pair / 3 + sgn * g["half_b"]
-        ap = 2 * math.pi * pair / 3 + sgn * (math.pi / 3 - g["half_p"])
-        B.append(g["Rb"] * np.array([math.cos(ab), math.sin(ab), 0.0]))
-        P.append(g["Rp"] * np.array([math.cos(ap), math.sin(ap), 0.0]))
-    B, P = np.array(B), np.array(P)
+    from conftest import stewart_generator, stewart_joint_points
+
+    g = stewart_generator()
+    B, P = stewart_joint_points(g)
     D0 = np.array([0.0, 0.0, g["home_h"]])
     L0 = np.linalg.norm(P + D0 - B, axis=1)
     robot = pp.load_robot("stewart")

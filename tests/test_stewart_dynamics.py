@@ -19,9 +19,6 @@ Pinocchio side is Robot.reduced_terms of the bundled model with the legs made ne
 
 from __future__ import annotations
 
-import math
-import sys
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -30,31 +27,11 @@ import p2us_pin as pp
 from p2us_pin.core.errors import AssemblyError
 from p2us_pin.families.stewart.geometry import StewartGeometry
 
-from conftest import ROOT
+from conftest import stewart_generator as _generator
+from conftest import stewart_joint_points as _joints
 
 SEED = 20240917
 G0 = 9.81
-
-
-def _generator():
-    sys.path.insert(0, str(ROOT / "tools"))
-    try:
-        from generate_urdf import STEWART
-    finally:
-        sys.path.pop(0)
-    return STEWART
-
-
-def _joints(g):
-    B, P = [], []
-    for i in range(6):
-        pair, sgn = divmod(i, 2)
-        sgn = 1 if sgn else -1
-        ab = 2 * math.pi * pair / 3 + sgn * g["half_b"]
-        ap = 2 * math.pi * pair / 3 + sgn * (math.pi / 3 - g["half_p"])
-        B.append(g["Rb"] * np.array([math.cos(ab), math.sin(ab), 0.0]))
-        P.append(g["Rp"] * np.array([math.cos(ap), math.sin(ap), 0.0]))
-    return np.array(B), np.array(P)
 
 
 def _R(a, b, c):

@@ -16,7 +16,8 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from ...core.config.base import Strict
-from ...core.config.sections import ControllerSection, ScenarioFile, ScenarioSection
+from ...core.config.sections import (ControllerSection, OutputsSection, ScenarioFile, ScenarioSection,
+                                     SimulationSection)
 from .hydraulics import LPM, HydraulicParams
 
 
@@ -165,37 +166,20 @@ class HydraulicsSection(Strict):
         return HydraulicParams(half_stroke=float(half_stroke), **d)
 
 
-class StewartSimulation(Strict):
-    """``[simulation]``: plant step, control period (zero-order hold), steady-state window."""
+class StewartSimulation(SimulationSection):
+    """``[simulation]``: the core's table (plant step, control period, integrator) + the steady-state window."""
 
-    duration: float = Field(default=10.0, gt=0.0, le=600.0)
-    dt: float = Field(default=1e-3, gt=0.0, le=0.01)
-    control_dt: float | None = Field(default=None, gt=0.0)
     steady_window_s: float = Field(default=2.0, gt=0.0, description="window of the steady-state metrics [s]")
 
-    @model_validator(mode="after")
-    def _multiple(self):
-        if self.control_dt is None:
-            self.control_dt = self.dt
-        r = self.control_dt / self.dt
-        if abs(r - round(r)) > 1e-9 or round(r) < 1:
-            raise ValueError(f"control_dt = {self.control_dt} must be a positive multiple of dt = {self.dt}")
-        if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
-        return self
 
+class StewartOutputs(OutputsSection):
+    """``[outputs]``: the core's table + which runs the scene shows and the bandwidth measurement."""
 
-class StewartOutputs(Strict):
-    dir: str = "results"
-    timeseries: Literal["npz", "csv"] = "npz"
-    plots: bool = True
-    scene: bool = True
-    report: bool = True
     scene_fps: int = Field(default=20, ge=5, le=60)
-    bandwidth: bool = Field(default=True, description="measure the force-loop bandwidth (hydraulic runs)")
     scene_runs: list[str] = Field(default_factory=list,
                                   description="labels of the runs shown in scene.html (default: every controller "
                                               "on the first plant and the last actuation mode)")
+    bandwidth: bool = Field(default=True, description="measure the force-loop bandwidth (hydraulic runs)")
 
 
 class ClaimSection(Strict):

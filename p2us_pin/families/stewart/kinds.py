@@ -115,7 +115,8 @@ class StewartTrackingKind(ScenarioKind):
         s = cfg.simulation
         try:
             log = simulate(plant, ctrl, s.duration, s.dt, q0, v0, control_dt=s.control_dt, nominal=nominal,
-                           reference=ref_fn, actuation=act, progress=progress, label=spec.label)
+                           reference=ref_fn, actuation=act, integrator=s.integrator, progress=progress,
+                           label=spec.label)
             failure = None
         except SimulationDiverged as exc:
             log, failure = exc.log, f"{spec.label}: {exc}"

@@ -110,7 +110,8 @@ def _conditions(cfg, m) -> list[str]:
          f"kappa {cfg.actuation.kappa:g} 1/s, desired-force rate {'on' if cfg.actuation.dfd else 'off'} "
          f"(filter {cfg.actuation.dfd_tau:g} s), spool lead {'on' if cfg.actuation.spool_lead else 'off'}",
          f"- simulation: {cfg.simulation.duration:g} s, dt = {cfg.simulation.dt:g} s, control period "
-         f"{cfg.simulation.control_dt:g} s (zero-order hold), RK4 with the actuator states in its stages; "
+         f"{cfg.simulation.control_dt:g} s (zero-order hold), {cfg.simulation.integrator} with the actuator states in its "
+         "stages; "
          f"steady state = the last {cfg.simulation.steady_window_s:g} s; wall time {_fmt(m.get('wall_s'))} s", ""]
     return L
 
