@@ -41,16 +41,34 @@ class Actuation:
 
 
 class JointEffort(Actuation):
-    """Ideal joint actuators: tau_a = clip(u, -limit, limit) (``limit`` None: no saturation)."""
+    """Ideal joint actuators with optional saturation and viscous joint friction:
+
+        tau_a = clip(u, -limit, limit) - viscous * va
+
+    ``limit`` [N or N m] (None: no saturation), ``viscous`` [N s/m or N m s/rad] on the actuated
+    joints' velocities ``va`` (None: none; the friction is evaluated at the start of each plant step
+    and held over it, like the command)."""
 
     command = "effort"
 
-    def __init__(self, limit: np.ndarray | float | None = None):
+    def __init__(self, limit: np.ndarray | float | None = None, viscous: np.ndarray | float | None = None):
         self.limit = None if limit is None else np.asarray(limit, float)
+        self.viscous = None if viscous is None else np.asarray(viscous, float)
+        self._idx_va = None
+
+    def initial_state(self, robot, q, v):
+        self._idx_va = robot.idx_va
+        return np.zeros(0)
 
     def force(self, t, q, v, xa, u):
         u = np.asarray(u, float)
-        return u if self.limit is None else np.clip(u, -self.limit, self.limit)
+        f = u if self.limit is None else np.clip(u, -self.limit, self.limit)
+        if self.viscous is not None:
+            if self._idx_va is None:
+                raise ValueError("JointEffort with viscous friction: call initial_state(robot, q, v) first")
+            f = f - self.viscous * v[self._idx_va]
+        return f
 
     def params(self) -> dict:
-        return {"kind": "JointEffort", "limit": None if self.limit is None else np.atleast_1d(self.limit).tolist()}
+        return {"kind": "JointEffort", "limit": None if self.limit is None else np.atleast_1d(self.limit).tolist(),
+                "viscous": None if self.viscous is None else np.atleast_1d(self.viscous).tolist()}

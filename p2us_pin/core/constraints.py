@@ -89,6 +89,10 @@ class Constraint:
     def jacobian_dot(self, model, data, v: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def jacobian_and_dot(self, model, data, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J, dJ/dt) together (kinds that share work between the two override this)."""
+        return self.jacobian(model, data), self.jacobian_dot(model, data, v)
+
     def describe(self) -> dict:
         return {"name": self.name, "kind": self.kind, "rows": self.rows, "holonomic": self.holonomic,
                 "unilateral": self.unilateral}
@@ -186,12 +190,30 @@ class PointContact(Constraint):
         return dJp[list(self.plane_rows)]
 
 
+def _cross(a, b) -> list:
+    """a x b for 3-sequences of Python floats (np.cross costs ~10 us per call on 3-vectors)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return [a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 @dataclass
 class RollingWheel(Constraint):
     """A wheel rolling without slip on the ground plane z = const (velocity-only, 2 rows).
 
     ``joint``: the wheel's revolute joint (the wheel centre is its origin, ``axis`` its spin axis in
     the joint frame); ``radius`` [m].
+
+    With ``J_lin``, ``J_ang`` the WORLD-frame joint Jacobian (linear part at the world origin), the
+    contact point's Jacobian is ``J_c = J_lin - [c]x J_ang``, so a row ``e^T J_c`` is
+    ``e^T J_lin - (e x c)^T J_ang`` (scalar triple product); its time derivative, with ``c'`` the
+    velocity of the geometric contact point, is
+    ``e'^T J_lin - (e' x c)^T J_ang + e^T dJ_lin - (e x c)^T dJ_ang - (e x c')^T J_ang``.
+    The 3-vector algebra runs on Python floats (a few microseconds per wheel).
     """
 
     joint: int = 0
@@ -203,45 +225,65 @@ class RollingWheel(Constraint):
         self.axis = np.asarray(self.axis, float) / np.linalg.norm(self.axis)
 
     def _geometry(self, data):
-        """(centre o, spin axis a_w, down vector d, rolling direction t, lateral l), world."""
+        """(centre o, spin axis a, down vector d, rolling direction t, lateral l, |z - (z.a) a|), world,
+        as lists of floats: ``t = a x z / |a x z|``, ``l = z x t``, ``d = -(z - (z.a) a) / |.|``."""
         M = data.oMi[self.joint]
-        a = M.rotation @ self.axis
-        w = Z - (Z @ a) * a
-        nw = np.linalg.norm(w)
+        a = (M.rotation @ self.axis).tolist()
+        az = a[2]
+        w = [-az * a[0], -az * a[1], 1.0 - az * a[2]]
+        nw = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) ** 0.5
         if nw < 1e-9:
             raise ValueError(f"rolling wheel '{self.name}': the spin axis is vertical (the wheel lies flat)")
-        d = -w / nw
-        u = np.cross(a, Z)
-        t = u / np.linalg.norm(u)
-        return M.translation, a, d, t, np.cross(Z, t), nw
+        d = [-w[0] / nw, -w[1] / nw, -w[2] / nw]
+        nu = (a[0] * a[0] + a[1] * a[1]) ** 0.5  # |a x z|
+        t = [a[1] / nu, -a[0] / nu, 0.0]
+        l = [-t[1], t[0], 0.0]
+        return M.translation.tolist(), a, d, t, l, nw
+
+    def _contact(self, o, d) -> list:
+        r = self.radius
+        return [o[0] + r * d[0], o[1] + r * d[1], o[2] + r * d[2]]
 
     def contact_point(self, data) -> np.ndarray:
         o, _, d, *_ = self._geometry(data)
-        return o + self.radius * d
+        return np.array(self._contact(o, d))
 
     def jacobian(self, model, data) -> np.ndarray:
         o, a, d, t, l, _ = self._geometry(data)
-        Jc, _ = _point_jacobian(model, data, self.joint, o + self.radius * d)
-        return np.vstack([t @ Jc, l @ Jc])
+        c = self._contact(o, d)
+        J = pin.getJointJacobian(model, data, self.joint, WORLD)
+        return np.array([t, l]) @ J[:3] - np.array([_cross(t, c), _cross(l, c)]) @ J[3:]
 
     def jacobian_dot(self, model, data, v: np.ndarray) -> np.ndarray:
+        return self.jacobian_and_dot(model, data, v)[1]
+
+    def jacobian_and_dot(self, model, data, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         o, a, d, t, l, nw = self._geometry(data)
-        c = o + self.radius * d
+        c = self._contact(o, d)
         J = pin.getJointJacobian(model, data, self.joint, WORLD)
-        Jang = J[3:]
-        Jc = J[:3] - skew(c) @ Jang
-        w = Jang @ v
-        odot = (J[:3] - skew(o) @ Jang) @ v
-        adot = np.cross(w, a)
+        dJ = pin.getJointJacobianTimeVariation(model, data, self.joint, WORLD)
+        Jl, Ja = J[:3], J[3:]
+        w = (Ja @ v).tolist()
+        vl = (Jl @ v).tolist()
+        ow = _cross(o, w)
+        odot = [vl[0] - ow[0], vl[1] - ow[1], vl[2] - ow[2]]  # (J_lin - [o]x J_ang) v
+        adot = _cross(w, a)
         # d = -(z - (z.a) a)/|.|: derivative of the normalised vector
-        wv = Z - (Z @ a) * a
-        wdot = -(Z @ adot) * a - (Z @ a) * adot
-        ddot = -(wdot - (wv / nw) * ((wv / nw) @ wdot)) / nw
-        cdot = odot + self.radius * ddot
-        u = np.cross(a, Z)
-        nu = np.linalg.norm(u)
-        udot = np.cross(adot, Z)
-        tdot = (udot - t * (t @ udot)) / nu
-        ldot = np.cross(Z, tdot)
-        dJc, _ = _point_jacobian_dot(model, data, self.joint, c, cdot, Jang)
-        return np.vstack([tdot @ Jc + t @ dJc, ldot @ Jc + l @ dJc])
+        az, azd = a[2], adot[2]
+        e = [-az * a[0] / nw, -az * a[1] / nw, (1.0 - az * a[2]) / nw]
+        wdot = [-azd * a[k] - az * adot[k] for k in range(3)]
+        ew = _dot(e, wdot)
+        r = self.radius
+        cdot = [odot[k] - r * (wdot[k] - e[k] * ew) / nw for k in range(3)]
+        # t = (a x z)/|a x z|; (a x z)' = adot x z
+        nu = (a[0] * a[0] + a[1] * a[1]) ** 0.5
+        udot = [adot[1], -adot[0], 0.0]
+        tu = _dot(t, udot)
+        tdot = [(udot[k] - t[k] * tu) / nu for k in range(3)]
+        ldot = [-tdot[1], tdot[0], 0.0]
+        E = np.array([t, l])
+        X = np.array([_cross(t, c), _cross(l, c)])
+        tc, tcd = _cross(tdot, c), _cross(t, cdot)
+        lc, lcd = _cross(ldot, c), _cross(l, cdot)
+        Xd = np.array([[tc[k] + tcd[k] for k in range(3)], [lc[k] + lcd[k] for k in range(3)]])
+        return E @ Jl - X @ Ja, np.array([tdot, ldot]) @ Jl + E @ dJ[:3] - X @ dJ[3:] - Xd @ Ja

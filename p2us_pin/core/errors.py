@@ -52,3 +52,7 @@ class SimulationDiverged(P2usError):
     def __init__(self, message: str, log=None):
         super().__init__(message)
         self.log = log
+
+
+class DesignError(P2usError):
+    """A controller design step has no solution (e.g. infeasible LMIs); the message names the condition."""

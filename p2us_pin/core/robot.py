@@ -54,6 +54,17 @@ _SKEW = -np.array(
 )
 
 
+def _pinv_sym_solve(G: np.ndarray, b: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """Minimum-norm least-squares solution of G x = b for a symmetric positive semi-definite G
+    (eigenvalues below rcond * the largest are dropped: redundant constraint rows)."""
+    w, V, info = lapack.dsyevd(G, compute_v=1)
+    if info:
+        return np.linalg.lstsq(G, b, rcond=rcond)[0]
+    keep = w > rcond * max(w[-1], 0.0)
+    Vk = V[:, keep]
+    return Vk @ ((Vk.T @ b) / w[keep])
+
+
 def _cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
     """1-norm condition number from a matrix and its inverse."""
     return float(np.abs(A).sum(axis=0).max() * np.abs(Ainv).sum(axis=0).max())
@@ -351,10 +362,13 @@ class Robot:
                 Jc = np.vstack([Jc, self._weld_rows @ Jang.reshape(3 * E, self.nv)])
         else:
             Jc = np.zeros((0, self.nv))
-        if self.constraints:
+        if self.constraints and not with_dot:
             Jc = np.vstack([Jc] + [c.jacobian(self.model, self.data) for c in self._holo + self._nonholo])
         if not with_dot:
             return Jc, None
+        pairs = [c.jacobian_and_dot(self.model, self.data, v) for c in self._holo + self._nonholo]
+        if pairs:
+            Jc = np.vstack([Jc] + [p[0] for p in pairs])
         if self.loops:
             dJ = self.data.dJ
             Pd = Jp @ v  # (E, 3) point velocities
@@ -366,8 +380,8 @@ class Robot:
                 dJc = np.vstack([dJc, self._weld_rows @ dJang.reshape(3 * E, self.nv)])
         else:
             dJc = np.zeros((0, self.nv))
-        if self.constraints:
-            dJc = np.vstack([dJc] + [c.jacobian_dot(self.model, self.data, v) for c in self._holo + self._nonholo])
+        if pairs:
+            dJc = np.vstack([dJc] + [p[1] for p in pairs])
         return Jc, dJc
 
     def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -534,7 +548,16 @@ class Robot:
             if info or info2 or not np.all(np.isfinite(Jdi)) or (check and not (_cond1(Jd, Jdi) < self.singular_cond)):
                 raise SingularityError(self._rank_message(Jd))
         else:
-            Jdi = np.linalg.pinv(Jd)
+            # redundant rows (e.g. the lateral rows of two wheels on one axle): least squares,
+            # Jd^+ = (Jd^T Jd)^-1 Jd^T, exact when the rows are consistent (Jd of full column rank)
+            G = Jd.T @ Jd
+            c, info = lapack.dpotrf(G)
+            Gi = lapack.dpotri(c)[0] if info == 0 else None
+            if Gi is not None:
+                Gi = np.triu(Gi) + np.triu(Gi, 1).T
+            if info or not np.all(np.isfinite(Gi)) or (check and not (_cond1(G, Gi) < self.singular_cond ** 2)):
+                raise SingularityError(self._rank_message(Jd))
+            Jdi = Gi @ Jd.T
         S[self.idx_vd] = -Jdi @ Jc[:, self.idx_vi]
         return S, Jdi
 
@@ -661,6 +684,21 @@ class Robot:
     def constrained_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Gauss's principle for any constraint set: a = a_f - M^-1 J^T (J M^-1 J^T)^+ (J a_f + dJ v),
         a_f = M^-1 (tau - h). Redundant rows (rank-deficient J) are handled by the pseudo-inverse."""
+        return self._gauss(q, v, tau)[0]
+
+    def constraint_forces(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a, lambda): the acceleration and the constraint forces of every always-active row, from the
+        KKT system ``M a + h = tau + J_c^T lambda``, ``J_c a + dJ_c v = 0``.
+
+        ``lambda`` (nc,) is in the rows' units (N along a contact direction, N or N m for loops),
+        ordered as :meth:`constraint_jacobian`. Redundant rows (two wheels on one axle share their
+        lateral row) have no unique split: this is the minimum-norm one (the pseudo-inverse of
+        ``J M^-1 J^T``); ``J_c^T lambda`` is unique."""
+        a, lam = self._gauss(q, v, tau)
+        return a, -lam
+
+    def _gauss(self, q, v, tau):
+        """(a, mu) with a = a_f - M^-1 J^T mu, mu = (J M^-1 J^T)^+ (J a_f + dJ v)."""
         m, d = self.model, self.data
         M = pin.crba(m, d, q)
         h = pin.nonLinearEffects(m, d, q, v)
@@ -672,8 +710,8 @@ class Robot:
         af = lapack.dpotrs(c, tau - h)[0]
         MiJt = lapack.dpotrs(c, Jc.T)[0]
         G = Jc @ MiJt
-        lam = np.linalg.lstsq(G, Jc @ af + dJc @ v, rcond=1e-12)[0]
-        return af - MiJt @ lam
+        lam = _pinv_sym_solve(G, Jc @ af + dJc @ v)
+        return af - MiJt @ lam, lam
 
     def reduced_forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
         """Full acceleration from the reduced terms: u' = M_r^-1 (B_r tau_a - C_r u - G_r), v' = S u' + Sdot u."""

@@ -121,6 +121,24 @@ class SimulationLog:
         return out
 
 
+def lie_group_blocks(model: pin.Model) -> list[tuple[int, int]]:
+    """Velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
+    spherical, planar, continuous); on every other joint the chart rate is the velocity itself."""
+    return [(jm.idx_v, jm.idx_v + jm.nv) for jm in model.joints[1:] if jm.nq != jm.nv]
+
+
+def chart_velocity(model: pin.Model, lie_blocks, q0: np.ndarray, xi: np.ndarray, vel: np.ndarray) -> np.ndarray:
+    """xi' with d/dt (q0 (+) xi) = vel: solve dIntegrate(q0, xi) xi' = vel on the Lie-group blocks
+    (the Runge-Kutta-Munthe-Kaas stage rate in the local chart at q0)."""
+    if not lie_blocks:
+        return vel
+    D = pin.dIntegrate(model, q0, xi, pin.ArgumentPosition.ARG1)
+    out = vel.copy()
+    for a, b in lie_blocks:
+        out[a:b] = lapack.dgesv(D[a:b, a:b], vel[a:b])[2]
+    return out
+
+
 def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
     """Task position and energies of every logged state (off the hot path)."""
     n = len(log.t)
@@ -234,19 +252,10 @@ def simulate(
             return robot.constrained_acceleration(qq, vv, tau_full)
         return pin.aba(m, robot.data, qq, vv, tau_full)
 
-    # velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
-    # spherical, planar, continuous); on every other joint the chart rate is the velocity itself
-    lie_blocks = [(jm.idx_v, jm.idx_v + jm.nv) for jm in m.joints[1:] if jm.nq != jm.nv]
+    lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
-        """xi' with d/dt (q0 (+) xi) = vel: solve dIntegrate(q0, xi) xi' = vel on the Lie-group blocks."""
-        if not lie_blocks:
-            return vel
-        D = pin.dIntegrate(m, q0, xi, pin.ArgumentPosition.ARG1)
-        out = vel.copy()
-        for a, b in lie_blocks:
-            out[a:b] = lapack.dgesv(D[a:b, a:b], vel[a:b])[2]
-        return out
+        return chart_velocity(m, lie_blocks, q0, xi, vel)
 
     def diverged(t, why):
         return f"simulation diverged at t = {t:.4f} s: {why}"
