@@ -10,6 +10,9 @@ from . import fl as _fl  # noqa: F401  (registration, in the order of the tables
 from . import sliding_mode as _sm  # noqa: F401
 from . import abs as _abs  # noqa: F401
 from . import pid as _pid  # noqa: F401
+from . import kanayama as _kanayama  # noqa: F401  (wheeled robots)
+from . import ts_pdc as _ts_pdc  # noqa: F401
+from . import mrafc as _mrafc  # noqa: F401
 from .base import Controller
 from .registry import CONTROLLERS, lookup, make_controller, register
 

@@ -155,7 +155,14 @@ def _extras(extras) -> dict:
     e.setdefault("dims", 3)
     e.setdefault("ground", None)
     e.setdefault("view", None)
+    e.setdefault("overlay", False)
+    e.setdefault("lines", [])
+    e.setdefault("trail", "full")
     return e
+
+
+#: chunks of a growing trail (each appears when the robot reaches its first sample)
+TRAIL_CHUNKS = 80
 
 
 def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, spacing: float | None = None):
@@ -167,7 +174,11 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     3: spheres), ``ground`` (``{"center": [x, y, z], "size": [lx, ly]}``: a flat 1 cm thick box whose top
     face is centred at ``center``, drawn once under all copies), ``view`` (``{"target": [x, y, z],
     "position": [x, y, z]}``: world points the camera orbits and starts from, instead of the default
-    three-quarter view).
+    three-quarter view), ``overlay`` (True: every copy at the same place instead of side by side, for
+    mobile robots compared on one path), ``lines`` (``[{"points": (n, 3), "color": 0xRRGGBB, "name":
+    str}]``: extra paths drawn once, e.g. a planned approach segment), ``trail`` (``"full"``: the whole
+    trace from the start; ``"growing"``: the trace appears behind the robot as it moves, in
+    :data:`TRAIL_CHUNKS` pieces whose visibility is animated).
     """
     import meshcat.geometry as mg
     import meshcat.transformations as mt
@@ -175,7 +186,7 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
 
     ex = _extras(extras)
     gm, visuals = robot_visuals(robot)
-    spacing = spacing or footprint(robot, gm)
+    spacing = 0.0 if ex["overlay"] else (spacing or footprint(robot, gm))
     labels = list(logs) or [robot.name]
     n = len(labels)
     T_end = max((float(lg.t[-1]) for lg in logs.values() if len(lg.t)), default=0.0)
@@ -189,6 +200,8 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
         lx, ly = (float(v) for v in ex["ground"]["size"])
         root["ground"].set_object(mg.Box([lx, ly, 0.01]), mg.MeshLambertMaterial(color=0xB8B4A8))
         root["ground"].set_transform(mt.translation_matrix(gc - [0.0, 0.0, 0.005]))
+    for j, ln in enumerate(ex["lines"]):
+        root["lines"][_safe(ln.get("name", f"line{j}"))].set_object(_line(ln["points"], int(ln.get("color", 0x222222)), 3.0))
     for k, label in enumerate(labels):
         offset = np.array([0.0, (k - (n - 1) / 2.0) * spacing, 0.0])
         grp = root[_safe(label)]
@@ -216,9 +229,13 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
                 grp["obstacles"][f"o{j}"].set_transform(mt.translation_matrix(c))
         if log is not None and len(log.t) > 1:
             step = max(1, len(log.t) // 1500)
-            grp["trace"].set_object(_line(np.asarray(log.x)[::step, :3], color, 3.0))
-            # ---- animation: moving bodies only (visuals on joint 0 are fixed to the world)
             idx = _nearest(np.asarray(log.t, float), times)
+            X = np.asarray(log.x)[:, :3]
+            if ex["trail"] == "growing":
+                _growing_trail(anim, grp["trace"], X, idx, color)
+            else:
+                grp["trace"].set_object(_line(X[::step], color, 3.0))
+            # ---- animation: moving bodies only (visuals on joint 0 are fixed to the world)
             moving = [vi for vi in visuals if vi.joint != 0]
             for f, i in enumerate(idx):
                 Ps = _placements(robot, gm, log.q[i], cache)
@@ -228,6 +245,25 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     first = next((lg for lg in logs.values() if len(lg.q)), None)
     _camera(vis, spacing, n, robot, gm, None if first is None else np.asarray(first.q[0], float), ex["view"])
     return anim
+
+
+def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> None:
+    """The trace X (n, 3) in chunks that become visible at the frame whose sample reaches them."""
+    nf = len(idx)
+    bounds = np.unique(np.linspace(0, len(X) - 1, TRAIL_CHUNKS + 1).round().astype(int))
+    for c in range(len(bounds) - 1):
+        a, b = int(bounds[c]), int(bounds[c + 1])
+        seg = X[a: b + 1: max(1, (b - a) // 40)]
+        if len(seg) < 2:
+            seg = X[[a, b]]
+        name = f"c{c:03d}"
+        node[name].set_object(_line(np.vstack([seg, X[b]]), color, 3.0))
+        f_on = int(np.searchsorted(idx, b))  # first frame showing the robot at or past the chunk's end
+        with anim.at_frame(node, 0) as frame:
+            frame[name].set_property("visible", "boolean", f_on == 0)
+        if 0 < f_on < nf:
+            with anim.at_frame(node, f_on) as frame:
+                frame[name].set_property("visible", "boolean", True)
 
 
 def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:

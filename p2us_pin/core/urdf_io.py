@@ -38,7 +38,7 @@ import pinocchio as pin
 
 from .errors import ActuationError, InertiaError, LoopError, URDFError
 
-BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5")
+BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5", "diffdrive")
 ERD_PREFIX = "example-robot-data:"
 #: short names of example-robot-data robots (relative paths under its ``robots`` folder)
 ERD_ROBOTS = {

@@ -6,4 +6,4 @@ is a new subpackage listed here (or an installed package with a ``p2us_pin.famil
 module named in a scenario's ``[scenario] plugins``): see ``docs/architecture.md``.
 """
 
-from . import p2us, walker  # noqa: F401  (registration)
+from . import p2us, walker, wheeled  # noqa: F401  (registration)

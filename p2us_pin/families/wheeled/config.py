@@ -1,0 +1,308 @@
+"""Scenario-file tables of the wheeled family (pydantic, on the core's strict config base).
+
+Units: a file states its own units in ``[units]`` (``length = "m" | "mm"``, ``angle = "rad" | "deg"``;
+time is always s). Every length, speed, acceleration and angle in the file is in those units; the
+family converts them to SI (m, rad, s) when it builds a run (:class:`Units`), so everything inside
+(models, controllers, logs) is SI and every output names its unit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import Field, field_validator, model_validator
+
+from ...core.config.base import Strict
+from ...core.config.sections import ComparisonSection, ScenarioFile, ScenarioSection
+
+LENGTH = {"m": 1.0, "mm": 1e-3}
+ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
+
+
+class UnitsSection(Strict):
+    """``[units]``: the units of every length and angle in the file (time in s)."""
+
+    length: Literal["m", "mm"] = "m"
+    angle: Literal["rad", "deg"] = "rad"
+
+
+class Units:
+    """Conversions from a file's units to SI: ``L`` [m per file length unit], ``A`` [rad per file angle unit]."""
+
+    def __init__(self, section: UnitsSection):
+        self.length, self.angle = section.length, section.angle
+        self.L, self.A = LENGTH[section.length], ANGLE[section.angle]
+
+    def pose(self, p) -> tuple[float, float, float]:
+        return (float(p[0]) * self.L, float(p[1]) * self.L, float(p[2]) * self.A)
+
+    def lengths(self, xs) -> list[float]:
+        return [float(x) * self.L for x in xs]
+
+    def angles(self, xs) -> list[float]:
+        return [float(x) * self.A for x in xs]
+
+
+def _pose(v: list[float]) -> list[float]:
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise ValueError(f"need a pose [x, y, theta] of 3 finite numbers, got {v}")
+    return v
+
+
+def _range(v: list[float]) -> list[float]:
+    if len(v) != 2 or not v[0] < v[1]:
+        raise ValueError(f"need a range [lo, hi] with lo < hi, got {v}")
+    return v
+
+
+class WheeledRobotSection(Strict):
+    """``[robot]``: the URDF and the robot's initial pose."""
+
+    urdf: str = "diffdrive"
+    start: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="x, y [length], theta [angle]")
+
+    @field_validator("start")
+    @classmethod
+    def _start(cls, v):
+        return _pose(v)
+
+
+class SimSection(Strict):
+    """``[simulation]``: duration [s], plant step dt [s], control period [s] (a multiple of dt)."""
+
+    duration: float = Field(default=30.0, gt=0.0, le=3600.0)
+    dt: float = Field(default=1e-3, gt=0.0, le=0.1)
+    control_dt: float | None = Field(default=None, gt=0.0)
+
+    @model_validator(mode="after")
+    def _multiple(self):
+        if self.control_dt is None:
+            self.control_dt = self.dt
+        r = self.control_dt / self.dt
+        if abs(r - round(r)) > 1e-9 or round(r) < 1:
+            raise ValueError(f"control_dt = {self.control_dt} must be a positive multiple of dt = {self.dt}")
+        if self.dt > self.duration:
+            raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
+        return self
+
+
+class WheeledOutputs(Strict):
+    dir: str = "results"
+    timeseries: Literal["npz", "csv"] = "npz"
+    plots: bool = True
+    scene: bool = True
+    report: bool = True
+    scene_fps: int = Field(default=20, ge=5, le=60)
+
+
+# ------------------------------------------------------------------------------------- WIPDC paper
+class WipdcScenario(ScenarioSection):
+    kind: Literal["wmr_wipdc"] = "wmr_wipdc"
+
+
+class SpeedReference(Strict):
+    """``[reference]``: v_r = v_end + (v_start - v_end) exp(-decay t) [length/s],
+    w_r = w_amplitude sin(w_frequency t) [angle/s], from the pose ``start``."""
+
+    start: list[float] = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    v_start: float = 600.0
+    v_end: float = 100.0
+    decay: float = Field(default=2.0, ge=0.0, description="[1/s]")
+    w_amplitude: float = 10.0
+    w_frequency: float = Field(default=0.01, description="[rad/s]")
+
+    @field_validator("start")
+    @classmethod
+    def _start(cls, v):
+        return _pose(v)
+
+
+class VelocityDisturbance(Strict):
+    """``[disturbance]``: added to the robot's velocity: d_v = amplitude sin(2 pi f t) [length/s]
+    (``kind = "sinusoidal"``), d_v = amplitude (``"constant"``) or none; ``yaw_amplitude`` [angle/s]
+    likewise on the yaw rate."""
+
+    kind: Literal["none", "sinusoidal", "constant"] = "sinusoidal"
+    amplitude: float = 100.0
+    frequency_hz: float = Field(default=0.8, ge=0.0)
+    yaw_amplitude: float = 0.0
+
+
+class ObserverSection(Strict):
+    cutoff_hz: float = Field(default=5.0, gt=0.0, description="low-pass cut-off of the T-S disturbance observer")
+
+
+class BezierSection(Strict):
+    """``[bezier]``: control-point distances d1, d2 [length], limits v_max [length/s], a_max [length/s^2],
+    speed at the robot's start v_start [length/s]."""
+
+    d1: float = Field(default=80.0, gt=0.0)
+    d2: float = Field(default=80.0, gt=0.0)
+    v_max: float = Field(default=600.0, gt=0.0)
+    a_max: float = Field(default=1000.0, gt=0.0)
+    v_start: float = Field(default=100.0, ge=0.0)
+
+
+class LMISection(Strict):
+    """``[lmi]``: premise ranges of the 16-rule T-S model (w_r [angle/s], F_r [length/s], e1, e2 [length])."""
+
+    w_range: list[float] = Field(default_factory=lambda: [-10.0, 10.0])
+    F_range: list[float] = Field(default_factory=lambda: [100.0, 700.0])
+    e1_range: list[float] = Field(default_factory=lambda: [-200.0, 200.0])
+    e2_range: list[float] = Field(default_factory=lambda: [-200.0, 200.0])
+    pairwise: bool = True
+
+    @field_validator("w_range", "F_range", "e1_range", "e2_range")
+    @classmethod
+    def _ranges(cls, v):
+        return _range(v)
+
+
+class DesignSection(Strict):
+    """``[[designs]]``: one LMI design. ``integral_weights`` empty = PDC, two values = WIPDC (weights
+    of the integrals of e1, e2 [1/s]); ``gains_file`` reuses the gains of a previous run (skips the LMI)."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.\-+]+$")
+    decay_rate: float = Field(default=0.1, gt=0.0, description="[1/s]")
+    integral_weights: list[float] = Field(default_factory=list)
+    gains_file: str = ""
+
+    @field_validator("integral_weights")
+    @classmethod
+    def _w(cls, v):
+        if len(v) not in (0, 2) or any(not (x > 0 and math.isfinite(x)) for x in v):
+            raise ValueError(f"need [] (PDC) or two positive weights (WIPDC), got {v}")
+        return v
+
+
+class RunSection(Strict):
+    """``[[runs]]``: one simulation: a design, with or without the observer and the Bezier approach;
+    ``disturbance`` replaces the file's ``[disturbance]`` for this run."""
+
+    label: str = Field(pattern=r"^[A-Za-z0-9_.,()\-+ ]+$")
+    design: str
+    observer: bool = True
+    bezier: bool = True
+    disturbance: VelocityDisturbance | None = None
+
+
+class MetricsSection(Strict):
+    steady_state_window: float = Field(default=10.0, gt=0.0, description="last seconds of the run [s]")
+
+
+class WipdcFile(ScenarioFile):
+    scenario: WipdcScenario
+    units: UnitsSection = Field(default_factory=UnitsSection)
+    robot: WheeledRobotSection = Field(default_factory=WheeledRobotSection)
+    reference: SpeedReference = Field(default_factory=SpeedReference)
+    disturbance: VelocityDisturbance = Field(default_factory=VelocityDisturbance)
+    observer: ObserverSection = Field(default_factory=ObserverSection)
+    bezier: BezierSection = Field(default_factory=BezierSection)
+    lmi: LMISection = Field(default_factory=LMISection)
+    designs: list[DesignSection] = Field(min_length=1)
+    runs: list[RunSection] = Field(min_length=1)
+    simulation: SimSection = Field(default_factory=SimSection)
+    metrics: MetricsSection = Field(default_factory=MetricsSection)
+    comparison: ComparisonSection | None = None
+    outputs: WheeledOutputs = Field(default_factory=WheeledOutputs)
+
+    @model_validator(mode="after")
+    def _names(self):
+        names = [d.name for d in self.designs]
+        for i, n in enumerate(names):
+            if names.index(n) != i:
+                raise ValueError(f"designs[{i}]: name '{n}' already used by designs[{names.index(n)}]")
+        labels = [r.label for r in self.runs]
+        for i, r in enumerate(self.runs):
+            if r.design not in names:
+                from ...core.config.base import did_you_mean
+
+                raise ValueError(f"runs[{i}].design = {r.design!r}: no design of that name{did_you_mean(r.design, names)} "
+                                 f"(designs: {', '.join(names)})")
+            if labels.index(r.label) != i:
+                raise ValueError(f"runs[{i}]: label '{r.label}' already used by runs[{labels.index(r.label)}]")
+        return self
+
+
+# ------------------------------------------------------------------------------------- MRAFC paper
+class MrafcScenario(ScenarioSection):
+    kind: Literal["wmr_mrafc"] = "wmr_mrafc"
+
+
+class MrafcRobotSection(WheeledRobotSection):
+    """``[robot]`` of the MRAFC kind: ``plants`` = mass and inertia factors of the simulated plants
+    (one dynamic run per factor and controller), ``torque_limit`` [N m] per wheel, ``friction`` viscous
+    wheel friction [N m s/rad] (plant and nominal model)."""
+
+    plants: list[float] = Field(default_factory=lambda: [1.3, 0.7])
+    torque_limit: float = Field(default=2.0, gt=0.0)
+    friction: float = Field(default=0.01, ge=0.0)
+
+    @field_validator("plants")
+    @classmethod
+    def _plants(cls, v):
+        if not v or any(not (x > 0 and math.isfinite(x)) for x in v):
+            raise ValueError(f"need one or more positive factors, got {v}")
+        return v
+
+
+class PathReference(Strict):
+    """``[reference]``: ``kind = "line"`` (start [length], heading [angle], speed [length/s]),
+    ``"circle"`` (center, radius [length], start_angle [angle], speed) or ``"lissajous"``
+    (x = cx + Ax sin(t/a), y = cy + Ay sin(t/b): amplitude [Ax, Ay], periods [a, b] [s], center)."""
+
+    kind: Literal["line", "circle", "lissajous"]
+    start: list[float] = Field(default_factory=lambda: [0.0, 0.0])
+    heading: float = 0.0
+    speed: float = 0.5
+    center: list[float] = Field(default_factory=lambda: [0.0, 0.0])
+    radius: float = Field(default=2.0, gt=0.0)
+    start_angle: float = 0.0
+    amplitude: list[float] = Field(default_factory=lambda: [2.0, 2.0])
+    periods: list[float] = Field(default_factory=lambda: [5.0, 2.5])
+
+    @model_validator(mode="after")
+    def _shapes(self):
+        for k in ("start", "center", "amplitude", "periods"):
+            if len(getattr(self, k)) != 2:
+                raise ValueError(f"{k} needs 2 values, got {getattr(self, k)}")
+        if self.kind == "lissajous" and min(self.periods) <= 0:
+            raise ValueError(f"periods must be positive, got {self.periods}")
+        if self.kind != "lissajous" and not self.speed > 0:
+            raise ValueError(f"speed must be positive, got {self.speed}")
+        return self
+
+
+class KanayamaSection(Strict):
+    zeta: float = Field(default=0.7, gt=0.0)
+    b: float = Field(default=10.0, gt=0.0, description="[1/m^2]")
+    form: Literal["linear", "kanayama"] = "linear"
+
+
+class MrafcSection(Strict):
+    """``[mrafc]``: adaptation gains Gamma (2 values), the velocity-loop gain kv [1/s] of the torque
+    layer (shared with computed torque) and the sector |e3| <= e3_max [angle] of the 4-rule model."""
+
+    gamma: list[float] = Field(default_factory=lambda: [10.0, 10.0])
+    kv: float = Field(default=10.0, gt=0.0)
+    e3_max: float = Field(default=90.0, gt=0.0)
+
+
+class SettleSection(Strict):
+    settle_fraction: float = Field(default=0.05, gt=0.0, lt=1.0,
+                                   description="settling: the position error stays below this fraction of its initial value")
+    transient: float = Field(default=5.0, ge=0.0, description="[s] max error reported after this time too")
+
+
+class MrafcFile(ScenarioFile):
+    scenario: MrafcScenario
+    units: UnitsSection = Field(default_factory=UnitsSection)
+    robot: MrafcRobotSection = Field(default_factory=MrafcRobotSection)
+    reference: PathReference
+    kanayama: KanayamaSection = Field(default_factory=KanayamaSection)
+    mrafc: MrafcSection = Field(default_factory=MrafcSection)
+    simulation: SimSection = Field(default_factory=lambda: SimSection(duration=30.0, dt=0.01))
+    metrics: SettleSection = Field(default_factory=SettleSection)
+    comparison: ComparisonSection | None = None
+    outputs: WheeledOutputs = Field(default_factory=WheeledOutputs)

@@ -1,0 +1,69 @@
+"""Tracking metrics of a wheeled-robot run (SI: m, rad, s; every key names its unit).
+
+From a log's base poses p(t) = (x, y, theta) and the reference poses p_r(t) at the same times, the
+world-frame errors are ``e_x = x_r - x``, ``e_y = y_r - y`` [m], ``e_theta = wrap(theta_r - theta)`` [rad]
+and the position error ``|e| = sqrt(e_x^2 + e_y^2)`` [m].
+
+* steady state (the last ``window`` seconds): ``ss_max_{x,y}_m`` = max |e_x|, |e_y|,
+  ``ss_max_theta_rad``, and the RMS values ``ss_rms_*``;
+* settling time ``settle_s``: the first time after which |e| stays below ``fraction`` |e(0)|;
+* ``rms_m``, ``max_m`` of |e| over the run, ``max_after_m`` over t >= ``after``;
+* inputs: peak |command| per component over the run and over the first ``start_window`` seconds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def wrap(a):
+    return np.pi - np.mod(np.pi - np.asarray(a, float), 2.0 * np.pi)
+
+
+def poses(geom, log) -> np.ndarray:
+    """(n, 3) base poses of a log."""
+    return np.array([geom.pose(q) for q in log.q])
+
+
+def errors(P: np.ndarray, Pr: np.ndarray) -> np.ndarray:
+    """(n, 3) world-frame errors (e_x, e_y, e_theta) of poses P against reference poses Pr."""
+    E = Pr[:, :3] - P[:, :3]
+    E[:, 2] = wrap(E[:, 2])
+    return E
+
+
+def settling_time(t: np.ndarray, e: np.ndarray, fraction: float) -> float:
+    """First time after which e stays below fraction * e[0] (0 if it always does, inf if never)."""
+    above = np.flatnonzero(e > fraction * e[0])
+    if not len(above):
+        return 0.0
+    k = above[-1] + 1
+    return float(t[k]) if k < len(t) else float("inf")
+
+
+def tracking(t: np.ndarray, E: np.ndarray, window: float, fraction: float = 0.05, after: float = 5.0) -> dict:
+    """Error metrics (see the module docstring)."""
+    en = np.hypot(E[:, 0], E[:, 1])
+    ss = t >= t[-1] - window - 1e-12
+    m = {"rms_m": float(np.sqrt(np.mean(en ** 2))), "max_m": float(en.max()), "initial_m": float(en[0]),
+         "final_m": float(en[-1]), "settle_s": settling_time(t, en, fraction),
+         "max_after_m": float(en[t >= after].max()) if np.any(t >= after) else float("nan")}
+    for i, k in enumerate(("x_m", "y_m", "theta_rad")):
+        m[f"ss_max_{k}"] = float(np.abs(E[ss, i]).max())
+        m[f"ss_rms_{k}"] = float(np.sqrt(np.mean(E[ss, i] ** 2)))
+    return m
+
+
+def input_peaks(t: np.ndarray, U: np.ndarray, names: tuple[str, ...], start_window: float = 1.0) -> dict:
+    """Peak |U_i| over the run and over t < start_window, keyed ``peak_<name>`` / ``peak_start_<name>``."""
+    early = t < start_window
+    out = {}
+    for i, n in enumerate(names):
+        out[f"peak_{n}"] = float(np.abs(U[:, i]).max())
+        out[f"peak_start_{n}"] = float(np.abs(U[early, i]).max()) if np.any(early) else float("nan")
+    return out
+
+
+def stack_history(hist: dict) -> dict:
+    """A controller's per-call history lists as arrays."""
+    return {k: np.asarray(v, float) for k, v in hist.items() if len(v)}
