@@ -84,36 +84,89 @@ def conditions(n_rules: int, pairwise: bool = True) -> list[tuple[int, int]]:
     return out
 
 
+def _sym_basis(n: int) -> np.ndarray:
+    """(n(n+1)/2, n, n) basis of the symmetric matrices (E_kk, E_kl + E_lk)."""
+    out = []
+    for i in range(n):
+        for j in range(i, n):
+            E = np.zeros((n, n))
+            E[i, j] = E[j, i] = 1.0
+            out.append(E)
+    return np.array(out)
+
+
 def _problem(A, B, alpha, conds, gain_bound: bool):
+    """The cvxpy problem in one stacked variable z = (svec Q, vec Y_1, ..., vec Y_nr, mu): every LMI is
+    ``reshape(M z + c) >= 0`` with M, c computed here in numpy (a two-atom expression per LMI, so that
+    cvxpy's canonicalisation stays fast for the 136 conditions of a 16-rule model)."""
     import cvxpy as cp
 
     nr, n, m = B.shape
-    Q = cp.Variable((n, n), symmetric=True)
-    Y = [cp.Variable((m, n)) for _ in range(nr)]
+    EQ = _sym_basis(n)  # (nq, n, n)
+    nq, ny = len(EQ), m * n
+    FY = np.eye(ny).reshape(ny, m, n)  # basis of m x n matrices (row-major)
+    nz = nq + nr * ny + 1
+    z = cp.Variable(nz)
+    iq, imu = slice(0, nq), nz - 1
+
+    def iy(j):
+        return slice(nq + j * ny, nq + (j + 1) * ny)
+
+    def lyap(i, a):  # columns of Q -> A_i Q + Q A_i^T + 2 a Q
+        return np.array([A[i] @ E + E @ A[i].T + 2.0 * a * E for E in EQ]).reshape(nq, -1).T
+
+    def by(i):  # columns of Y_j -> -B_i Y_j - Y_j^T B_i^T
+        return np.array([-(B[i] @ F) - (B[i] @ F).T for F in FY]).reshape(ny, -1).T
+
+    L = [lyap(i, alpha) for i in range(nr)]
+    BY = [by(i) for i in range(nr)]
     I = np.eye(n)
-    cons = [Q >> I]
-
-    def G(i, j):
-        AQ = A[i] @ Q
-        BY = B[i] @ Y[j]
-        return AQ + AQ.T - BY - BY.T + 2.0 * alpha * Q
-
+    cons = [cp.reshape(np.array([E for E in EQ]).reshape(nq, -1).T @ z[iq], (n, n), order="C") >> I]
     for i, j in conds:
+        M = np.zeros((n * n, nz))
         if i == j:
-            g = G(i, i)
-            cons.append(0.5 * (g + g.T) << -EPS * I)
+            M[:, iq] = L[i]
+            M[:, iy(i)] = BY[i]
+            cons.append(-cp.reshape(M @ z, (n, n), order="C") >> EPS * I)
         else:
-            g = G(i, j) + G(j, i)
-            cons.append(0.5 * (g + g.T) << 0)
-    mu = cp.Variable()
+            M[:, iq] = L[i] + L[j]
+            M[:, iy(j)] += BY[i]
+            M[:, iy(i)] += BY[j]
+            cons.append(-cp.reshape(M @ z, (n, n), order="C") >> 0)
     if gain_bound:
+        s = n + m
         for j in range(nr):
-            blk = cp.bmat([[Q, Y[j].T], [Y[j], mu * np.eye(m)]])
-            cons.append(0.5 * (blk + blk.T) >> 0)
-        obj = cp.Minimize(mu)
+            M = np.zeros((s * s, nz))
+            for k, E in enumerate(EQ):  # [[Q, Y^T], [Y, mu I]]
+                blk = np.zeros((s, s))
+                blk[:n, :n] = E
+                M[:, k] = blk.ravel()
+            for k, F in enumerate(FY):
+                blk = np.zeros((s, s))
+                blk[n:, :n] = F
+                blk[:n, n:] = F.T
+                M[:, iy(j).start + k] = blk.ravel()
+            blk = np.zeros((s, s))
+            blk[n:, n:] = np.eye(m)
+            M[:, imu] = blk.ravel()
+            cons.append(cp.reshape(M @ z, (s, s), order="C") >> 0)
+        obj = cp.Minimize(z[imu])
     else:
         obj = cp.Minimize(0)
-    return cp.Problem(obj, cons), Q, Y, mu
+
+    class _Vars:  # Q, Y_j and mu as values of z after the solve
+        @property
+        def Q(self):
+            return None if z.value is None else np.tensordot(z.value[iq], EQ, 1)
+
+        def Y(self, j):
+            return z.value[iy(j)].reshape(m, n)
+
+        @property
+        def mu(self):
+            return float(z.value[imu])
+
+    return cp.Problem(obj, cons), _Vars()
 
 
 def _solve(prob):
@@ -152,24 +205,24 @@ def design_pdc(A: np.ndarray, B: np.ndarray, decay_rate: float, *, pairwise: boo
     t0 = time.perf_counter()
     nr, n, m = B.shape
     conds = conditions(nr, pairwise)
-    prob, Q, Y, mu = _problem(A, B, decay_rate, conds, gain_bound)
+    prob, X = _problem(A, B, decay_rate, conds, gain_bound)
     status = _solve(prob)
     solver = prob.solver_stats.solver_name if prob.solver_stats is not None else "?"
-    if status not in ("optimal", "optimal_inaccurate") or Q.value is None:
+    if status not in ("optimal", "optimal_inaccurate") or X.Q is None:
         raise DesignError(_infeasible_message(A, B, decay_rate, conds, rule_names, what, status))
-    Qv = 0.5 * (Q.value + Q.value.T)
-    K = np.array([Y[j].value @ np.linalg.inv(Qv) for j in range(nr)])
+    Qv = X.Q
+    K = np.array([X.Y(j) @ np.linalg.inv(Qv) for j in range(nr)])
     dec = achieved_decay(A, B, K, Qv, conds)
     if not dec > 0:
         raise DesignError(f"{what} LMI design: the solver ({solver}) returned status '{status}' but the gains "
                           f"certify no decay (achieved decay rate {dec:.3g} 1/s); lower the requested decay rate")
-    return LMIResult(K, Qv, status, solver, float(decay_rate), dec, float(mu.value) if gain_bound else float("nan"),
+    return LMIResult(K, Qv, status, solver, float(decay_rate), dec, X.mu if gain_bound else float("nan"),
                      len(conds) + (nr if gain_bound else 0) + 1, time.perf_counter() - t0)
 
 
 def _feasible(A, B, alpha, conds) -> bool:
-    prob, Q, _, _ = _problem(A, B, alpha, conds, gain_bound=False)
-    return _solve(prob) in ("optimal", "optimal_inaccurate") and Q.value is not None
+    prob, X = _problem(A, B, alpha, conds, gain_bound=False)
+    return _solve(prob) in ("optimal", "optimal_inaccurate") and X.Q is not None
 
 
 def _infeasible_message(A, B, alpha, conds, rule_names, what, status) -> str:

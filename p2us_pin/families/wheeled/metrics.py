@@ -22,7 +22,9 @@ def wrap(a):
 
 def poses(geom, log) -> np.ndarray:
     """(n, 3) base poses of a log."""
-    return np.array([geom.pose(q) for q in log.q])
+    Q = np.asarray(log.q)
+    i = geom.iq
+    return np.column_stack([Q[:, i], Q[:, i + 1], np.arctan2(Q[:, i + 3], Q[:, i + 2])])
 
 
 def errors(P: np.ndarray, Pr: np.ndarray) -> np.ndarray:

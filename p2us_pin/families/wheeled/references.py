@@ -142,6 +142,17 @@ class SpeedProfile(UnicycleTrajectory):
             self.W * self.omega * math.cos(self.omega * t)
 
 
+    def sample(self, ts) -> np.ndarray:
+        """(n, 5): x, y, theta, v, w at the times ts (vectorised Hermite interpolation)."""
+        t = np.clip(np.asarray(ts, float), 0.0, self.duration)
+        i = np.minimum((t / self._h).astype(int), len(self._X) - 2)
+        s = ((t - i * self._h) / self._h)[:, None]
+        s2, s3 = s * s, s * s * s
+        p = ((2 * s3 - 3 * s2 + 1) * self._X[i] + (s3 - 2 * s2 + s) * self._D[i] + (-2 * s3 + 3 * s2) * self._X[i + 1]
+             + (s3 - s2) * self._D[i + 1])
+        return np.column_stack([p, self.v(t), self.w(t)])
+
+
 class Delayed(UnicycleTrajectory):
     """``first`` for t < T (``first.duration``), then ``then`` at t - T."""
 
@@ -152,3 +163,13 @@ class Delayed(UnicycleTrajectory):
 
     def state(self, t):
         return self.first.state(t) if t < self.T else self.then.state(t - self.T)
+
+    def sample(self, ts) -> np.ndarray:
+        ts = np.asarray(ts, float)
+        early = ts < self.T
+        out = np.empty((len(ts), 5))
+        if early.any():
+            out[early] = self.first.sample(ts[early])
+        if (~early).any():
+            out[~early] = self.then.sample(ts[~early] - self.T)
+        return out
