@@ -262,9 +262,8 @@ class RollingWheel(Constraint):
         c = self._contact(o, d)
         J = pin.getJointJacobian(model, data, self.joint, WORLD)
         dJ = pin.getJointJacobianTimeVariation(model, data, self.joint, WORLD)
-        Jl, Ja = J[:3], J[3:]
-        w = (Ja @ v).tolist()
-        vl = (Jl @ v).tolist()
+        w = (J[3:] @ v).tolist()
+        vl = (J[:3] @ v).tolist()
         ow = _cross(o, w)
         odot = [vl[0] - ow[0], vl[1] - ow[1], vl[2] - ow[2]]  # (J_lin - [o]x J_ang) v
         adot = _cross(w, a)
@@ -281,9 +280,13 @@ class RollingWheel(Constraint):
         tu = _dot(t, udot)
         tdot = [(udot[k] - t[k] * tu) / nu for k in range(3)]
         ldot = [-tdot[1], tdot[0], 0.0]
-        E = np.array([t, l])
-        X = np.array([_cross(t, c), _cross(l, c)])
-        tc, tcd = _cross(tdot, c), _cross(t, cdot)
-        lc, lcd = _cross(ldot, c), _cross(l, cdot)
-        Xd = np.array([[tc[k] + tcd[k] for k in range(3)], [lc[k] + lcd[k] for k in range(3)]])
-        return E @ Jl - X @ Ja, np.array([tdot, ldot]) @ Jl + E @ dJ[:3] - X @ dJ[3:] - Xd @ Ja
+        tc, lc = _cross(t, c), _cross(l, c)
+        tdc, tcd, ldc, lcd = _cross(tdot, c), _cross(t, cdot), _cross(ldot, c), _cross(l, cdot)
+        z3 = [0.0, 0.0, 0.0]
+        # rows (t, l, dt, dl) as coefficients of the stacked (J_lin, J_ang, dJ_lin, dJ_ang) (12 x nv)
+        coef = np.array([t + [-x for x in tc] + z3 + z3,
+                         l + [-x for x in lc] + z3 + z3,
+                         tdot + [-(tdc[k] + tcd[k]) for k in range(3)] + t + [-x for x in tc],
+                         ldot + [-(ldc[k] + lcd[k]) for k in range(3)] + l + [-x for x in lc]])
+        rows = coef @ np.vstack((J, dJ))
+        return rows[:2], rows[2:]

@@ -551,11 +551,9 @@ class Robot:
             # redundant rows (e.g. the lateral rows of two wheels on one axle): least squares,
             # Jd^+ = (Jd^T Jd)^-1 Jd^T, exact when the rows are consistent (Jd of full column rank)
             G = Jd.T @ Jd
-            c, info = lapack.dpotrf(G)
-            Gi = lapack.dpotri(c)[0] if info == 0 else None
-            if Gi is not None:
-                Gi = np.triu(Gi) + np.triu(Gi, 1).T
-            if info or not np.all(np.isfinite(Gi)) or (check and not (_cond1(G, Gi) < self.singular_cond ** 2)):
+            lu, piv, info = lapack.dgetrf(G)
+            Gi, info2 = lapack.dgetri(lu, piv)[:2] if info == 0 else (None, 1)
+            if info or info2 or not np.all(np.isfinite(Gi)) or (check and not (_cond1(G, Gi) < self.singular_cond ** 2)):
                 raise SingularityError(self._rank_message(Jd))
             Jdi = Gi @ Jd.T
         S[self.idx_vd] = -Jdi @ Jc[:, self.idx_vi]
@@ -790,7 +788,7 @@ class Robot:
             if nr < 1e-8:
                 break
         Jc = self.constraint_jacobian(q)
-        v = v - np.linalg.lstsq(Jc, Jc @ v, rcond=1e-12)[0]
+        v = v - Jc.T @ _pinv_sym_solve(Jc @ Jc.T, Jc @ v)  # minus the min-norm solution of Jc x = Jc v
         return q, v, nr
 
     def __repr__(self) -> str:

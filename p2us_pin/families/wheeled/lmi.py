@@ -170,12 +170,18 @@ def _problem(A, B, alpha, conds, gain_bound: bool):
 
 
 def _solve(prob):
+    """Clarabel (SCS if Clarabel fails); the status says how it went ("optimal_inaccurate" is recorded,
+    not printed: cvxpy's warning is silenced)."""
+    import warnings
+
     import cvxpy as cp
 
-    try:
-        prob.solve(solver=cp.CLARABEL)
-    except cp.error.SolverError:
-        prob.solve(solver=cp.SCS, eps=1e-8, max_iters=50000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            prob.solve(solver=cp.SCS, eps=1e-8, max_iters=50000)
     return prob.status
 
 
