@@ -1,11 +1,13 @@
 """Cost figures of the wheeled family, each next to a peer measured in the same run.
 
-Prints one JSON object per line (seconds of wall time on this machine, median of ``--repeats``):
+Prints one JSON object per line (seconds of wall time on this machine, median of ``--repeats``; with
+the process CPU time ``cpu_s``, the better figure when other jobs share the cores):
 
 * ``lmi_design``: the 16-rule PDC design (136 stability LMIs + 16 gain-bound LMIs, cvxpy + Clarabel)
-  and the WIPDC design (5-state augmented model); peer: the same PDC problem solved by SCS;
+  and the WIPDC design (5-state augmented model); peer: Clarabel alone on the same PDC problem
+  (the rest is cvxpy's canonicalisation and our certificate check);
 * ``wipdc_run_30s``: one 30 s run of configs/wmr_wipdc.toml (PDC + DOB + Bezier, kinematic plant on
-  the Robot, 1 kHz); peer: the same controller on a numpy unicycle q' = (v cos th, v sin th, w)
+  the Robot, 500 Hz); peer: the same controller on a numpy unicycle q' = (v cos th, v sin th, w)
   stepped by RK4 (no Pinocchio, no Robot);
 * ``mrafc_run_30s``: one 30 s run of configs/wmr_mrafc_circle.toml (MRAFC on the +30 % dynamic plant:
   full coordinates, rolling constraints, RK4 at 10 ms, nominal reduced terms every tick); peer: the
@@ -29,13 +31,19 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
+CPU = {}
+
+
 def _median(fn, repeats):
-    ts = []
+    """(median wall [s], best wall [s], last result); the median process CPU time goes to CPU[fn]."""
+    ts, cs = [], []
     out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         ts.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    CPU["last"] = float(np.median(cs))
     return float(np.median(ts)), float(min(ts)), out
 
 
@@ -48,18 +56,22 @@ def bench_lmi(repeats):
     d = math.pi / 180
     m = error_model_16((-10 * d, 10 * d), (0.1, 0.7), (-0.2, 0.2), (-0.2, 0.2))
     med, best, r = _median(lambda: lmi.design_pdc(m.A, m.B, 0.1), repeats)
+    cpu = CPU["last"]
     Aa, Ba = lmi.augment(m.A, m.B, np.array([[1.0, 0, 0], [0, 1.0, 0]]), np.diag([10.0, 10.0]))
     wmed, wbest, wr = _median(lambda: lmi.design_pdc(Aa, Ba, 0.1), repeats)
 
-    def scs():
+    def clarabel_only():
         prob, X = lmi._problem(m.A, m.B, 0.1, lmi.conditions(16), True)
-        prob.solve(solver=cp.SCS, eps=1e-8, max_iters=50000)
-        return prob.status
+        data, chain, inv = prob.get_problem_data(cp.CLARABEL)
+        t0 = time.perf_counter()
+        chain.solver.solve_via_data(data, warm_start=False, verbose=False, solver_opts={})
+        return time.perf_counter() - t0
 
-    smed, sbest, st = _median(scs, repeats)
-    print(json.dumps({"what": "lmi_design", "pdc_s": med, "pdc_best_s": best, "wipdc_s": wmed, "wipdc_best_s": wbest,
+    solve_only = float(np.median([clarabel_only() for _ in range(repeats)]))
+    print(json.dumps({"what": "lmi_design", "pdc_s": med, "pdc_best_s": best, "pdc_cpu_s": cpu, "wipdc_s": wmed,
+                      "wipdc_best_s": wbest,
                       "n_lmis": r.n_lmis, "decay_achieved": [r.decay_achieved, wr.decay_achieved],
-                      "peer_scs_s": smed, "peer_scs_status": st, "target_s": 5.0}), flush=True)
+                      "peer_clarabel_solve_only_s": solve_only, "target_s": 5.0}), flush=True)
 
 
 def _wipdc_spec():
@@ -105,6 +117,7 @@ def bench_wipdc(repeats):
 
     cfg, spec = _wipdc_spec()
     med, best, rec = _median(lambda: run_spec(spec), repeats)
+    cpu = CPU["last"]
     traj, _ = trajectories(cfg, True)
     units = Units(cfg.units)
     dist_fn = build_disturbance(cfg.disturbance, units)
@@ -114,7 +127,8 @@ def bench_wipdc(repeats):
                                                      cfg.simulation.duration, cfg.simulation.dt,
                                                      lambda t: dist_fn(t, None, None)), repeats)
     steps = rec["log"].meta["steps"]
-    print(json.dumps({"what": "wipdc_run_30s", "wall_s": med, "best_s": best, "sim_wall_s": rec["wall_s"],
+    print(json.dumps({"what": "wipdc_run_30s", "wall_s": med, "best_s": best, "cpu_s": cpu, "peer_cpu_s": CPU["last"],
+                      "sim_wall_s": rec["wall_s"],
                       "us_per_step": 1e6 * rec["wall_s"] / steps, "steps": steps, "peer_numpy_unicycle_s": pmed,
                       "peer_best_s": pbest, "target_s": 3.0}), flush=True)
 
@@ -131,6 +145,7 @@ def bench_mrafc(repeats):
     P, _ = reference_model_P(cfg)
     spec = RunSpec("wmr_mrafc", "MRAFC m,I x1.3", cfg.to_dict(), {"controller": "mrafc", "plant": 1.3, "P": P.tolist()})
     med, best, rec = _median(lambda: run_spec(spec), repeats)
+    cpu = CPU["last"]
 
     def peer():
         """Closed-form reduced model (Fierro & Lewis, COM on the axle) x 1.3, same controller, RK4."""
@@ -172,7 +187,8 @@ def bench_mrafc(repeats):
 
     pmed, pbest, _ = _median(peer, repeats)
     steps = rec["log"].meta["steps"]
-    print(json.dumps({"what": "mrafc_run_30s", "wall_s": med, "best_s": best, "sim_wall_s": rec["wall_s"],
+    print(json.dumps({"what": "mrafc_run_30s", "wall_s": med, "best_s": best, "cpu_s": cpu, "peer_cpu_s": CPU["last"],
+                      "sim_wall_s": rec["wall_s"],
                       "us_per_step": 1e6 * rec["wall_s"] / steps, "steps": steps,
                       "rolling_residual_m_s": rec["metrics"]["rolling_residual_m_s"],
                       "peer_closed_form_numpy_s": pmed, "peer_best_s": pbest, "target_s": 3.0}), flush=True)
