@@ -40,8 +40,6 @@ def test_wipdc_results_folder_and_gains_reused_from_the_config(tmp_path):
     run = m["runs_metrics"]["PDC+DOB+Bezier"]
     assert run["initial_m"] < 1e-9  # the Bezier approach starts at the robot's pose
     assert "bezier" in run and run["bezier"]["v_end"] <= 0.6 + 1e-9
-    html = (tmp_path / "a" / "scene.html").read_text()
-    assert "\"visible\"" in html or "visible" in html  # the growing trail's animated visibility
     # the written gains drive the same run without the LMI
     cfg = wipdc_config()
     cfg["designs"][0]["gains_file"] = str(tmp_path / "a" / "gains_PDC.json")

@@ -178,7 +178,7 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     mobile robots compared on one path), ``lines`` (``[{"points": (n, 3), "color": 0xRRGGBB, "name":
     str}]``: extra paths drawn once, e.g. a planned approach segment), ``trail`` (``"full"``: the whole
     trace from the start; ``"growing"``: the trace appears behind the robot as it moves, in
-    :data:`TRAIL_CHUNKS` pieces whose visibility is animated).
+    :data:`TRAIL_CHUNKS` pieces, each parked below the floor until the robot reaches it).
     """
     import meshcat.geometry as mg
     import meshcat.transformations as mt
@@ -248,8 +248,13 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
 
 
 def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> None:
-    """The trace X (n, 3) in chunks that become visible at the frame whose sample reaches them."""
+    """The trace X (n, 3) in chunks that appear at the frame whose sample reaches their end: until then
+    a chunk is parked far below the floor (an animated translation, like the robot's bodies; meshcat's
+    own visibility handling overrides an animated ``visible`` property)."""
+    import meshcat.transformations as mt
+
     nf = len(idx)
+    away, home = mt.translation_matrix([0.0, 0.0, -1e4]), np.eye(4)
     bounds = np.unique(np.linspace(0, len(X) - 1, TRAIL_CHUNKS + 1).round().astype(int))
     for c in range(len(bounds) - 1):
         a, b = int(bounds[c]), int(bounds[c + 1])
@@ -259,11 +264,17 @@ def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> No
         name = f"c{c:03d}"
         node[name].set_object(_line(np.vstack([seg, X[b]]), color, 3.0))
         f_on = int(np.searchsorted(idx, b))  # first frame showing the robot at or past the chunk's end
+        node[name].set_transform(home if f_on == 0 else away)
         with anim.at_frame(node, 0) as frame:
-            frame[name].set_property("visible", "boolean", f_on == 0)
+            frame[name].set_transform(home if f_on == 0 else away)
         if 0 < f_on < nf:
+            with anim.at_frame(node, f_on - 1) as frame:
+                frame[name].set_transform(away)
             with anim.at_frame(node, f_on) as frame:
-                frame[name].set_property("visible", "boolean", True)
+                frame[name].set_transform(home)
+        # a key at the last frame: every chunk's clip lasts the whole animation (they loop together)
+        with anim.at_frame(node, nf - 1) as frame:
+            frame[name].set_transform(home if f_on < nf else away)
 
 
 def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:

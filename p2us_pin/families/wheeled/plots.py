@@ -23,24 +23,34 @@ def _unit(cfg) -> tuple[str, float]:
 
 
 def plot_path(out: Path, cfg, records) -> Path:
+    """Top view; with a Bezier approach a second panel zooms on it."""
     plt = _plt()
     u, f = _unit(cfg)
-    fig, ax = plt.subplots(figsize=(7, 6.5))
     ref = max((r["signals"]["ref"] for r in records), key=len)
-    ax.plot(ref[:, 0] * f, ref[:, 1] * f, "k--", lw=1.3, label="reference")
     bz = next((r["signals"]["bezier_path"] for r in records if "bezier_path" in r["signals"]), None)
-    if bz is not None:
-        ax.plot(bz[:, 0] * f, bz[:, 1] * f, color="#ff7f0e", lw=4, alpha=0.45, label="Bezier approach")
-    for k, r in enumerate(records):
-        P = r["signals"]["pose"]
-        ax.plot(P[:, 0] * f, P[:, 1] * f, color=COLORS[k % len(COLORS)], lw=1.1, label=r["label"])
-        ax.plot(P[0, 0] * f, P[0, 1] * f, "o", color=COLORS[k % len(COLORS)], ms=4)
-    ax.set_xlabel(f"x [{u}]")
-    ax.set_ylabel(f"y [{u}]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    ax.set_title(cfg.scenario.name, fontsize=9)
+    fig, axes = plt.subplots(1, 2 if bz is not None else 1, figsize=(13 if bz is not None else 7, 6.5), squeeze=False)
+    for j, ax in enumerate(axes[0]):
+        ax.plot(ref[:, 0] * f, ref[:, 1] * f, "k--", lw=1.3, label="reference")
+        if bz is not None:
+            ax.plot(bz[:, 0] * f, bz[:, 1] * f, color="#ff7f0e", lw=4, alpha=0.45, label="Bezier approach")
+        for k, r in enumerate(records):
+            P = r["signals"]["pose"]
+            ax.plot(P[:, 0] * f, P[:, 1] * f, color=COLORS[k % len(COLORS)], lw=1.1, label=r["label"])
+            ax.plot(P[0, 0] * f, P[0, 1] * f, "o", color=COLORS[k % len(COLORS)], ms=4)
+        ax.set_xlabel(f"x [{u}]")
+        ax.set_ylabel(f"y [{u}]")
+        ax.grid(alpha=0.3)
+        if j == 1:  # zoom on the approach
+            lo, hi = bz[:, :2].min(axis=0), bz[:, :2].max(axis=0)
+            pad = 0.6 * float(max(hi - lo))
+            ax.set_xlim((lo[0] - pad) * f, (hi[0] + 2 * pad) * f)
+            ax.set_ylim((lo[1] - pad) * f, (hi[1] + pad) * f)
+            ax.set_aspect("equal", adjustable="box")
+            ax.set_title("start: the approach path", fontsize=9)
+        else:
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_title(cfg.scenario.name, fontsize=9)
+    axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     p = out / "path.png"
     fig.savefig(p, dpi=110)
