@@ -49,3 +49,15 @@ def parse_gains(controller: str, defaults: dict[str, float], given: dict | None,
 def as_list(gains: dict[str, np.ndarray]) -> dict:
     """Gains as plain floats (all equal) or lists, for JSON records."""
     return {k: (float(v[0]) if np.all(v == v[0]) else v.tolist()) for k, v in gains.items()}
+
+
+def merge_known(controller: str, defaults: dict, given: dict | None) -> dict:
+    """``defaults`` updated by ``given`` (any value types: lists, matrices, flags); an unknown name is a
+    one-line ValueError naming the controller and the allowed names (with a did-you-mean)."""
+    given = dict(given or {})
+    for key in given:
+        if key not in defaults:
+            close = difflib.get_close_matches(key, list(defaults), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ValueError(f"controller '{controller}': unknown gain '{key}'{hint}; allowed: {', '.join(defaults)}")
+    return {**defaults, **given}

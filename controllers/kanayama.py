@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._gains import merge_known
 from .base import Controller
 from .registry import register
 from .unicycle_error import sinc, tracking_error
@@ -67,10 +68,7 @@ class Kanayama(Controller):
 
     def __init__(self, gains: dict | None = None, na: int = 2):
         super().__init__()
-        g = {**self.GAINS, **(gains or {})}
-        unknown = set(g) - set(self.GAINS)
-        if unknown:
-            raise ValueError(f"controller 'kanayama': unknown gain(s) {sorted(unknown)}; allowed: {', '.join(self.GAINS)}")
+        g = merge_known(self.name, self.GAINS, gains)
         self.zeta, self.b = float(g["zeta"]), float(g["b"])
         if not (self.zeta > 0 and self.b > 0):
             raise ValueError(f"controller 'kanayama': zeta and b must be > 0, got {self.zeta}, {self.b}")

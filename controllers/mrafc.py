@@ -44,6 +44,7 @@ import math
 
 import numpy as np
 
+from ._gains import merge_known
 from .base import Controller
 from .kanayama import kanayama_input, kanayama_velocity
 from .registry import register
@@ -60,10 +61,7 @@ class _TwoLayer(Controller):
 
     def __init__(self, gains: dict | None = None, na: int = 2):
         super().__init__()
-        g = {**self.GAINS, **(gains or {})}
-        unknown = set(g) - set(self.GAINS)
-        if unknown:
-            raise ValueError(f"controller '{self.name}': unknown gain(s) {sorted(unknown)}; allowed: {', '.join(self.GAINS)}")
+        g = merge_known(self.name, self.GAINS, gains)
         for k in ("zeta", "b", "kv", "r", "half_axle"):
             if not float(np.asarray(g[k]).ravel()[0]) > 0:
                 raise ValueError(f"controller '{self.name}': gain '{k}' must be > 0, got {g[k]}")
@@ -120,7 +118,7 @@ class MRAFC(_TwoLayer):
              "e3_max": math.pi / 2}
 
     def __init__(self, gains: dict | None = None, na: int = 2):
-        g = {**self.GAINS, **(gains or {})}
+        g = merge_known(self.name, self.GAINS, gains)
         self.model = sin_cos_model_4(float(g["e3_max"]))
         P = np.asarray(g["P"], float)
         if P.size != 9:

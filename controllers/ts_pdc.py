@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from ._gains import merge_known
 from .base import Controller
 from .registry import register
 from .unicycle_error import error_model_16, premises_16, tracking_error
@@ -56,10 +57,7 @@ class TSPDC(Controller):
 
     def __init__(self, gains: dict | None = None, na: int = 2):
         super().__init__()
-        g = {**self.GAINS, **(gains or {})}
-        unknown = set(g) - set(self.GAINS)
-        if unknown:
-            raise ValueError(f"controller 'ts_pdc': unknown gain(s) {sorted(unknown)}; allowed: {', '.join(self.GAINS)}")
+        g = merge_known(self.name, self.GAINS, gains)
         self.model = error_model_16(g["w_range"], g["F_range"], g["e1_range"], g["e2_range"])
         self.weights = np.asarray(g["weights"], float).reshape(-1)
         if self.weights.size not in (0, 2):

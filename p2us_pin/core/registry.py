@@ -152,3 +152,16 @@ def get_comparison(name: str):
         raise ConfigError(f"comparison.source = {name!r}: unknown comparison source{did_you_mean(name, COMPARISONS)} "
                           f"(registered: {', '.join(sorted(COMPARISONS)) or 'none'})")
     return c
+
+
+def check_comparison_case(comparison) -> None:
+    """A ``[comparison]`` table (or None): its source is registered and its case is one of the source's."""
+    if comparison is None:
+        return
+    src = get_comparison(comparison.source)
+    cases = tuple(getattr(src, "cases", ()))
+    if cases and comparison.case not in cases:
+        from .config.base import did_you_mean
+
+        raise ConfigError(f"comparison.case = {comparison.case!r}: not a case of '{comparison.source}'"
+                          f"{did_you_mean(comparison.case, cases)} (cases: {', '.join(cases)})")

@@ -276,12 +276,7 @@ class TrackingKind(ScenarioKind):
 
     def check(self, cfg) -> None:
         check_controllers(cfg)
-        if cfg.comparison is not None:
-            src = registry.get_comparison(cfg.comparison.source)
-            cases = tuple(getattr(src, "cases", ()))
-            if cases and cfg.comparison.case not in cases:
-                raise ConfigError(f"comparison.case = {cfg.comparison.case!r}: not a case of '{cfg.comparison.source}'"
-                                  f"{did_you_mean(cfg.comparison.case, cases)} (cases: {', '.join(cases)})")
+        registry.check_comparison_case(cfg.comparison)
 
     # -- prepare: plan once, one spec per controller (x level x seed of a study)
     def prepare(self, cfg, progress: bool = False) -> Prepared:

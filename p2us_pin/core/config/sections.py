@@ -80,16 +80,15 @@ class DisturbanceSection(Strict):
         return self
 
 
-class SimulationSection(Strict):
-    """``[simulation]``: plant step, controller period (zero-order hold) and integrator."""
+class TimingSection(Strict):
+    """Simulated duration [s], plant step dt [s] and control period [s] (a multiple of dt; default dt)."""
 
     duration: float = Field(default=10.0, gt=0.0, le=3600.0)
     dt: float = Field(default=1e-3, gt=0.0, le=0.1)
     control_dt: float | None = Field(default=None, gt=0.0)
-    integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
     @model_validator(mode="after")
-    def _multiple(self) -> "SimulationSection":
+    def _multiple(self):
         if self.control_dt is None:
             self.control_dt = self.dt
         r = self.control_dt / self.dt
@@ -98,6 +97,12 @@ class SimulationSection(Strict):
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
         return self
+
+
+class SimulationSection(TimingSection):
+    """``[simulation]``: plant step, controller period (zero-order hold) and integrator."""
+
+    integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
 
 class StudySection(Strict):

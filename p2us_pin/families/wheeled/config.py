@@ -14,7 +14,8 @@ from typing import Literal
 from pydantic import Field, field_validator, model_validator
 
 from ...core.config.base import Strict
-from ...core.config.sections import ComparisonSection, ScenarioFile, ScenarioSection
+from ...core.config.sections import (ComparisonSection, OutputsSection, ScenarioFile, ScenarioSection,
+                                     TimingSection)
 
 LENGTH = {"m": 1.0, "mm": 1e-3}
 ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
@@ -68,31 +69,15 @@ class WheeledRobotSection(Strict):
         return _pose(v)
 
 
-class SimSection(Strict):
+class SimSection(TimingSection):
     """``[simulation]``: duration [s], plant step dt [s], control period [s] (a multiple of dt)."""
 
     duration: float = Field(default=30.0, gt=0.0, le=3600.0)
-    dt: float = Field(default=1e-3, gt=0.0, le=0.1)
-    control_dt: float | None = Field(default=None, gt=0.0)
-
-    @model_validator(mode="after")
-    def _multiple(self):
-        if self.control_dt is None:
-            self.control_dt = self.dt
-        r = self.control_dt / self.dt
-        if abs(r - round(r)) > 1e-9 or round(r) < 1:
-            raise ValueError(f"control_dt = {self.control_dt} must be a positive multiple of dt = {self.dt}")
-        if self.dt > self.duration:
-            raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
-        return self
 
 
-class WheeledOutputs(Strict):
-    dir: str = "results"
-    timeseries: Literal["npz", "csv"] = "npz"
-    plots: bool = True
-    scene: bool = True
-    report: bool = True
+class WheeledOutputs(OutputsSection):
+    """``[outputs]`` (the core's table; the scene at 20 frames per second by default)."""
+
     scene_fps: int = Field(default=20, ge=5, le=60)
 
 

@@ -27,6 +27,13 @@ def poses(geom, log) -> np.ndarray:
     return np.column_stack([Q[:, i], Q[:, i + 1], np.arctan2(Q[:, i + 3], Q[:, i + 2])])
 
 
+def pose_errors(geom, log, traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(poses, reference poses and rates (n, 5), errors (n, 3)) of a log against its reference."""
+    P = poses(geom, log)
+    Pr = traj.sample(log.t)
+    return P, Pr, errors(P, Pr)
+
+
 def errors(P: np.ndarray, Pr: np.ndarray) -> np.ndarray:
     """(n, 3) world-frame errors (e_x, e_y, e_theta) of poses P against reference poses Pr."""
     E = Pr[:, :3] - P[:, :3]

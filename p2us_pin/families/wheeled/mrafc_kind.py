@@ -13,14 +13,13 @@ Kanayama closed loop: the reference's v_r and w_r ranges x the sector of sin(e3)
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from ...core.kinds import Prepared, ScenarioKind
+from ...core.kinds import Prepared
 from ...core.pipeline import RunSpec
 from ...core.results import Results
 from .config import MrafcFile, Units
+from .kind_base import WheeledKind
 
 
 def trajectory(cfg):
@@ -101,9 +100,7 @@ def run_spec(spec: RunSpec) -> dict:
         failure = None
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)
-    P = M.poses(geom, log)
-    Pr = traj.sample(log.t)
-    E = M.errors(P, Pr)
+    P, Pr, E = M.pose_errors(geom, log, traj)
     mt = cfg.metrics
     met = M.tracking(log.t, E, window=min(10.0, sim.duration / 2), fraction=mt.settle_fraction, after=mt.transient)
     kinematic = r["controller"] == "kanayama"
@@ -119,29 +116,10 @@ def run_spec(spec: RunSpec) -> dict:
             "wall_s": float(log.wall_s), "meta": {**log.meta, "plant_factor": r["plant"], "controller": r["controller"]}}
 
 
-class MrafcKind(ScenarioKind):
+class MrafcKind(WheeledKind):
     name = "wmr_mrafc"
-    family = "wheeled"
     description = "Kanayama vs computed torque vs MRAFC on dynamic plants with mass/inertia errors"
     config_model = MrafcFile
-
-    def resolve(self, cfg, base):
-        from ...core.config.base import resolve_urdf
-
-        cfg.robot.urdf = resolve_urdf(cfg.robot.urdf, base)
-        return cfg
-
-    def check(self, cfg) -> None:
-        from ...core import registry
-        from ...core.config.base import did_you_mean
-        from ...core.errors import ConfigError
-
-        if cfg.comparison is not None:
-            src = registry.get_comparison(cfg.comparison.source)
-            cases = tuple(getattr(src, "cases", ()))
-            if cases and cfg.comparison.case not in cases:
-                raise ConfigError(f"comparison.case = {cfg.comparison.case!r}: not a case of '{cfg.comparison.source}'"
-                                  f"{did_you_mean(cfg.comparison.case, cases)} (cases: {', '.join(cases)})")
 
     def prepare(self, cfg, progress: bool = False) -> Prepared:
         from ...core.progress import busy
@@ -160,8 +138,3 @@ class MrafcKind(ScenarioKind):
         from .outputs import mrafc_results
 
         return mrafc_results(cfg, prepared, records)
-
-    def write(self, results, cfg, out: Path, progress: bool = False) -> Path:
-        from .outputs import write_wheeled
-
-        return write_wheeled(results, cfg, out, progress)

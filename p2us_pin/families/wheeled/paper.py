@@ -28,6 +28,14 @@ YOON_THETA = {"PDC": "5.2347e-? (exponent illegible)", "WIPDC": "4.3363e-? (expo
 KIM = {"line": {"settle_s": 4.0}, "circle": {"max_after_m": 0.15}, "eight": {"max_after_m": 0.15}}
 
 
+def _rows_table(rows, note: str) -> list[str]:
+    L = ["| quantity | run | ours | paper | ours / paper |", "|---|---|---|---|---|"]
+    for r in rows:
+        L.append(f"| {_md(r['quantity'])} | {_md(r['controller'])} | {_fmt(r['ours'])} | {_md(_fmt(r['paper']))} | "
+                 f"{_fmt(r['ratio'])} |")
+    return L + ["", note]
+
+
 def _ratio(a, b):
     try:
         return float(a) / float(b) if b not in (None, 0) else None
@@ -63,13 +71,8 @@ class Yoon2017:
         return rows
 
     def report_section(self, case, rows) -> list[str]:
-        L = ["| quantity | run | ours | paper | ours / paper |", "|---|---|---|---|---|"]
-        for r in rows:
-            L.append(f"| {_md(r['quantity'])} | {_md(r['controller'])} | {_fmt(r['ours'])} | {_md(_fmt(r['paper']))} | "
-                     f"{_fmt(r['ratio'])} |")
-        L += ["", "Steady state: the largest abs. error over the last `metrics.steady_state_window` seconds, world "
-              "frame. The paper's theta exponents are illegible. See docs/wheeled.md for why ours differ."]
-        return L
+        return _rows_table(rows, "Steady state: the largest abs. error over the last `metrics.steady_state_window` seconds, world "
+              "frame. The paper's theta exponents are illegible. See docs/wheeled.md for why ours differ.")
 
 
 class Kim2009:
@@ -90,9 +93,4 @@ class Kim2009:
         return rows
 
     def report_section(self, case, rows) -> list[str]:
-        L = ["| quantity | run | ours | paper | ours / paper |", "|---|---|---|---|---|"]
-        for r in rows:
-            L.append(f"| {_md(r['quantity'])} | {_md(r['controller'])} | {_fmt(r['ours'])} | {_md(_fmt(r['paper']))} | "
-                     f"{_fmt(r['ratio'])} |")
-        L += ["", "The paper gives plots only (line: about 4 s from 0.5 m; circle, figure-eight: below about 0.15 m)."]
-        return L
+        return _rows_table(rows, "The paper gives plots only (line: about 4 s from 0.5 m; circle, figure-eight: below about 0.15 m).")

@@ -18,6 +18,13 @@ from ...core.plots import COLORS, _plt
 from .config import LENGTH
 
 
+def _save(plt, fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _unit(cfg) -> tuple[str, float]:
     return cfg.units.length, 1.0 / LENGTH[cfg.units.length]
 
@@ -51,11 +58,7 @@ def plot_path(out: Path, cfg, records) -> Path:
             ax.set_aspect("equal", adjustable="datalim")
             ax.set_title(cfg.scenario.name, fontsize=9)
     axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    p = out / "path.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "path.png")
 
 
 def plot_errors(out: Path, cfg, records) -> Path:
@@ -76,11 +79,7 @@ def plot_errors(out: Path, cfg, records) -> Path:
     axes[3].set_xlabel("t [s]")
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle("tracking errors (world frame, reference - robot)", fontsize=10)
-    fig.tight_layout()
-    p = out / "errors.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "errors.png")
 
 
 def plot_inputs(out: Path, cfg, records) -> Path:
@@ -105,11 +104,7 @@ def plot_inputs(out: Path, cfg, records) -> Path:
     axes[1].set_xlabel("t [s]")
     axes[0].legend(fontsize=7, ncol=2)
     fig.suptitle("commands", fontsize=10)
-    fig.tight_layout()
-    p = out / "inputs.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "inputs.png")
 
 
 def plot_membership(out: Path, cfg, records) -> Path | None:
@@ -133,11 +128,7 @@ def plot_membership(out: Path, cfg, records) -> Path | None:
         ax.set_title(r["label"], fontsize=8)
     axes[-1, 0].set_xlabel("t [s]")
     fig.suptitle("fuzzy rule activity (normalised weights)", fontsize=10)
-    fig.tight_layout()
-    p = out / "membership.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "membership.png")
 
 
 def plot_adaptation(out: Path, cfg, records) -> Path | None:
@@ -160,11 +151,7 @@ def plot_adaptation(out: Path, cfg, records) -> Path | None:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=6, ncol=2)
     fig.suptitle("MRAFC adaptive gains", fontsize=10)
-    fig.tight_layout()
-    p = out / "adaptation.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "adaptation.png")
 
 
 def plot_observer(out: Path, cfg, records) -> Path | None:
@@ -184,11 +171,7 @@ def plot_observer(out: Path, cfg, records) -> Path | None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title("T-S fuzzy disturbance observer (error-model input coordinates)", fontsize=9)
-    fig.tight_layout()
-    p = out / "observer.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, out / "observer.png")
 
 
 def write_plots(out: Path, cfg, records) -> list[Path]:

@@ -17,10 +17,11 @@ import numpy as np
 
 from ...core.config.base import resolve_path
 from ...core.errors import ConfigError
-from ...core.kinds import Prepared, ScenarioKind
+from ...core.kinds import Prepared
 from ...core.pipeline import RunSpec
 from ...core.results import Results
 from .config import Units, WipdcFile
+from .kind_base import WheeledKind
 
 #: integrated error components of WIPDC: e1, e2 (C selects them in the augmented model)
 C_INT = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -146,9 +147,7 @@ def run_spec(spec: RunSpec) -> dict:
         failure = None
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)
-    P = M.poses(geom, log)
-    Pr = traj.sample(log.t)
-    E = M.errors(P, Pr)
+    P, Pr, E = M.pose_errors(geom, log, traj)
     met = M.tracking(log.t, E, cfg.metrics.steady_state_window)
     met.update(M.input_peaks(log.t, log.command, ("v_m_s", "w_rad_s")))
     met["wall_s"] = float(log.wall_s)
@@ -161,26 +160,17 @@ def run_spec(spec: RunSpec) -> dict:
             "wall_s": float(log.wall_s), "meta": dict(log.meta)}
 
 
-class WipdcKind(ScenarioKind):
+class WipdcKind(WheeledKind):
     name = "wmr_wipdc"
-    family = "wheeled"
     description = "PDC vs WIPDC (LMI gains) with the T-S disturbance observer and the Bezier approach, kinematic unicycle"
     config_model = WipdcFile
 
     def resolve(self, cfg, base):
-        from ...core.config.base import resolve_urdf
-
-        cfg.robot.urdf = resolve_urdf(cfg.robot.urdf, base)
+        cfg = super().resolve(cfg, base)
         for i, d in enumerate(cfg.designs):
             if d.gains_file:
                 d.gains_file = resolve_path(d.gains_file, base, f"designs[{i}].gains_file")
         return cfg
-
-    def check(self, cfg) -> None:
-        from ...core import registry
-
-        if cfg.comparison is not None:
-            registry.get_comparison(cfg.comparison.source)
 
     def prepare(self, cfg, progress: bool = False) -> Prepared:
         from ...core.progress import busy
@@ -201,8 +191,3 @@ class WipdcKind(ScenarioKind):
         from .outputs import wipdc_results
 
         return wipdc_results(cfg, prepared, records)
-
-    def write(self, results, cfg, out: Path, progress: bool = False) -> Path:
-        from .outputs import write_wheeled
-
-        return write_wheeled(results, cfg, out, progress)

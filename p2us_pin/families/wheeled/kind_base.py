@@ -1,0 +1,28 @@
+"""What the two wheeled scenario kinds share: URDF resolution, the comparison check, the results folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...core import registry
+from ...core.kinds import ScenarioKind
+
+
+class WheeledKind(ScenarioKind):
+    """Base of ``wmr_wipdc`` and ``wmr_mrafc``: subclasses give ``run_spec`` and ``results``."""
+
+    family = "wheeled"
+
+    def resolve(self, cfg, base):
+        from ...core.config.base import resolve_urdf
+
+        cfg.robot.urdf = resolve_urdf(cfg.robot.urdf, base)
+        return cfg
+
+    def check(self, cfg) -> None:
+        registry.check_comparison_case(cfg.comparison)
+
+    def write(self, results, cfg, out: Path, progress: bool = False) -> Path:
+        from .outputs import write_wheeled
+
+        return write_wheeled(results, cfg, out, progress)
