@@ -121,4 +121,5 @@ def test_mrafc_paper_scenarios(tmp_path, case):
         else:
             assert r["max_after_m"] < 0.15, lab  # the paper: below about 0.15 m
     for f in (1.3, 0.7):
-        assert m[f"MRAFC m,I x{f:g}"]["ss_max_x_m"] <= m[f"CT m,I x{f:g}"]["ss_max_x_m"] * 1.05
+        # MRAFC no worse than computed torque in steady state (both converge to round-off on the circle)
+        assert m[f"MRAFC m,I x{f:g}"]["ss_max_x_m"] <= max(1.05 * m[f"CT m,I x{f:g}"]["ss_max_x_m"], 1e-6)
