@@ -48,7 +48,7 @@ from ._gains import merge_known
 from .base import Controller
 from .kanayama import kanayama_input, kanayama_velocity
 from .registry import register
-from .unicycle_error import sin_cos_model_4, tracking_error, velocity_error_rate
+from .unicycle_error import sin_cos_model_4, sinc, tracking_error, velocity_error_rate
 
 _BIN = np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
 
@@ -139,8 +139,6 @@ class MRAFC(_TwoLayer):
         self.history.update({"h": [], "K_norm": [], "L_dev": [], "e_m": [], "eps": []})
 
     def _premises(self, e):
-        from .unicycle_error import sinc
-
         return (sinc(e[2]), math.cos(e[2]))
 
     def _em_rate(self, em, v_r, w_r):

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ...core.errors import ConfigError
 from ...core.loading import load_robot
@@ -152,9 +151,3 @@ def base_height(robot, geom: Geometry) -> float:
     """Height of the base frame above the ground [m] (the planar joint's origin)."""
     jid = [j for j in range(1, robot.model.njoints) if robot.model.joints[j].idx_q == geom.iq][0]
     return float(robot.model.jointPlacements[jid].translation[2])
-
-
-def wheel_contact_check(robot) -> float:
-    """Largest |contact point height| of the rolling wheels at the neutral pose [m] (0 for a consistent URDF)."""
-    pin.forwardKinematics(robot.model, robot.data, robot.q_neutral)
-    return max(abs(float(c.contact_point(robot.data)[2])) for c in robot.constraints if c.kind == "rolling")

@@ -18,6 +18,12 @@ from ...core.results import Results, jsonable, safe_label, write_json, write_tim
 from .config import LENGTH
 
 
+#: stored in every signals_<run>.npz
+SIGNAL_UNITS = ("SI: t [s]; pose, ref = x, y [m], theta [rad] (ref also v_r [m/s], w_r [rad/s]); error = e_x, e_y [m], "
+                "e_theta [rad]; command = (v [m/s], w [rad/s]) of kinematic runs or wheel torques [N m]; ctrl_* = the "
+                "controller's per-call history (rule weights, observer estimate [m/s, rad/s], gain norms, e_m [m, m, rad])")
+
+
 def _runs_block(records) -> dict:
     return {r["label"]: {"file": f"timeseries_{safe_label(r['label'])}.npz", "signals": f"signals_{safe_label(r['label'])}.npz",
                          "wall_s": float(r["wall_s"]), "failure": r["failure"], "key": r["key"], "meta": r.get("meta", {})}
@@ -121,7 +127,7 @@ def write_wheeled(results: Results, cfg, out: Path, progress: bool = False) -> P
     records = results.extras["records"]
     for rec in records:
         write_timeseries(out, rec["label"], rec["log"], cfg.outputs.timeseries)
-        np.savez_compressed(out / f"signals_{safe_label(rec['label'])}.npz", t=rec["log"].t,
+        np.savez_compressed(out / f"signals_{safe_label(rec['label'])}.npz", t=rec["log"].t, units=np.array(SIGNAL_UNITS),
                             **{k: np.asarray(v) for k, v in rec["signals"].items()})
     for name, d in (results.extras.get("designs_full") or {}).items():
         (out / f"gains_{safe_label(name)}.json").write_text(json.dumps(jsonable(d), indent=1) + "\n")
