@@ -41,7 +41,7 @@ from .files import is_file, read_text
 from .urdf_checks import (MAX_LENGTH, check_inertials, check_joints, check_moving_inertia, check_unique, numbers,
                           urdfdom_errors)
 
-BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5", "kelly5_floating")
+BUNDLED = ("p2us", "p2us_lumped", "stewart", "walker", "kelly5", "kelly5_floating", "diffdrive")
 ERD_PREFIX = "example-robot-data:"
 #: short names of example-robot-data robots (relative paths under its ``robots`` folder)
 ERD_ROBOTS = {
