@@ -12,6 +12,9 @@ from . import abs as _abs  # noqa: F401
 from . import pid as _pid  # noqa: F401
 from . import stewart_robust as _stewart_robust  # noqa: F401
 from . import walker_qp as _walker_qp  # noqa: F401
+from . import kanayama as _kanayama  # noqa: F401  (wheeled robots)
+from . import ts_pdc as _ts_pdc  # noqa: F401
+from . import mrafc as _mrafc  # noqa: F401
 from .base import Controller
 from .registry import CONTROLLERS, lookup, make_controller, register
 

@@ -36,6 +36,7 @@ from scipy.linalg import lapack
 
 from .constraints import PointContact, RevoluteLoop, RollingWheel, skew
 from .errors import AssemblyError, SingularityError, UnreachableError
+from .mobility import FREE_BASE_JOINTS, check_actuation
 from .terms import FullTerms, ReducedTerms
 from .urdf_io import LoopSpec, URDFDescription
 
@@ -52,6 +53,17 @@ class LoopEnd:
 _SKEW = -np.array(
     [[0, 0, 0, 0, 0, -1, 0, 1, 0], [0, 0, 1, 0, 0, 0, -1, 0, 0], [0, -1, 0, 1, 0, 0, 0, 0, 0]], dtype=float
 )
+
+
+def _pinv_sym_solve(G: np.ndarray, b: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """Minimum-norm least-squares solution of G x = b for a symmetric positive semi-definite G
+    (eigenvalues below rcond * the largest are dropped: redundant constraint rows)."""
+    w, V, info = lapack.dsyevd(G, compute_v=1)
+    if info:
+        return np.linalg.lstsq(G, b, rcond=rcond)[0]
+    keep = w > rcond * max(w[-1], 0.0)
+    Vk = V[:, keep]
+    return Vk @ ((Vk.T @ b) / w[keep])
 
 
 def _cond1(A: np.ndarray, Ainv: np.ndarray) -> float:
@@ -186,6 +198,12 @@ class Robot:
         self.task_joint: int = m.frames[fid].parentJoint
         self.task_placement: pin.SE3 = m.frames[fid].placement
         self.nx = 3 if self.task_type == "position" else 6
+        # --- mobility and the actuation rule (p2us_pin.core.mobility) --------------------------
+        #: degrees of freedom of the mechanism: nv - generic rank of the always-active constraint rows
+        self._generic = self._generic_rank()
+        self.mobility = self.nv - self._generic[0]
+        check_actuation(desc.path, self.mobility, self.actuated_joints, contacts=bool(self.contacts),
+                        rolling=bool(desc.rolling), free_base=self._has_free_base())
         # --- independent coordinates ----------------------------------------------------------
         self.idx_vi = self._choose_independent(desc.independent)
         self.ni = len(self.idx_vi)
@@ -245,18 +263,7 @@ class Robot:
             return np.array(idx, dtype=int)
         if self.nc == 0:
             return np.arange(self.nv)
-        # the constraint rank at the neutral pose and at three fixed nearby poses (a neutral pose is
-        # often singular, e.g. a planar linkage stretched along a line): the largest is the generic one
-        rng = np.random.default_rng(0)
-        best = (-1, None)
-        for k in range(4):
-            q0 = pin.neutral(m) if k == 0 else pin.integrate(m, pin.neutral(m), 0.2 * rng.standard_normal(self.nv))
-            pin.computeJointJacobians(m, self.data, q0)
-            J = self._jacobians_from_data(False)[0]
-            rk = np.linalg.matrix_rank(J, tol=1e-9 * max(1.0, np.abs(J).max()))
-            if rk > best[0]:
-                best = (rk, J)
-        rank, Jc = best
+        rank, Jc = self._generic
         if self.nv - rank == self.na:
             dep = np.setdiff1d(np.arange(self.nv), self.idx_va)
             if np.linalg.matrix_rank(Jc[:, dep], tol=1e-9 * max(1.0, np.abs(Jc).max())) == rank:
@@ -267,6 +274,45 @@ class Robot:
         _, _, piv = qr(Jc[:, order], pivoting=True, mode="economic")
         dep = np.sort(order[piv[:rank]])
         return np.setdiff1d(np.arange(self.nv), dep)
+
+    def _generic_rank(self, trials: int = 3, seed: int = 0) -> tuple[int, np.ndarray | None]:
+        """(rank, J_c at a pose of that rank) of the always-active constraint rows: the largest rank
+        over the neutral configuration and ``trials`` seeded perturbations of it (0.2 rad / m), so a
+        singular neutral pose (a planar linkage stretched along a line) does not lower it."""
+        if self.nc == 0:
+            return 0, None
+        m = self.model
+        rng = np.random.default_rng(seed)
+        q0 = pin.neutral(m)
+        best: tuple[int, np.ndarray | None] = (0, None)
+        why = "non-finite Jacobian"
+        for k in range(trials + 1):
+            q = q0 if k == 0 else pin.integrate(m, q0, 0.2 * rng.standard_normal(self.nv))
+            try:
+                pin.computeJointJacobians(m, self.data, q)
+                Jc = self._jacobians_from_data(False)[0]
+            except ValueError as exc:  # a constraint undefined there (a wheel lying flat)
+                why = str(exc)
+                continue
+            if not np.all(np.isfinite(Jc)):
+                continue
+            rk = int(np.linalg.matrix_rank(Jc, tol=1e-9 * max(1.0, np.abs(Jc).max())))
+            if best[1] is None or rk > best[0]:
+                best = (rk, Jc)
+        if best[1] is None:
+            raise SingularityError(f"{self.desc.path}: the constraints are undefined at the neutral configuration "
+                                   f"and around it ({why})")
+        return best
+
+    def _has_free_base(self) -> bool:
+        """A floating or planar joint whose subtree no loop constrains (see :mod:`p2us_pin.core.mobility`)."""
+        m = self.model
+        ends = set(int(j) for j in self._end_joint) | {int(c.joint1) for c in self.constraints if hasattr(c, "joint1")} \
+            | {int(c.joint2) for c in self.constraints if hasattr(c, "joint2")}
+        for j in range(1, m.njoints):
+            if m.joints[j].shortname() in FREE_BASE_JOINTS and not any(j in m.supports[e] for e in ends):
+                return True
+        return False
 
     # ---------------------------------------------------------------------------------------------
     def _end(self, link: str, placement: pin.SE3) -> LoopEnd:
@@ -378,10 +424,13 @@ class Robot:
                 Jc = np.vstack([Jc, self._weld_rows @ Jang.reshape(3 * E, self.nv)])
         else:
             Jc = np.zeros((0, self.nv))
-        if self.constraints:
+        if self.constraints and not with_dot:
             Jc = np.vstack([Jc] + [c.jacobian(self.model, self.data) for c in self._holo + self._nonholo])
         if not with_dot:
             return Jc, None
+        pairs = [c.jacobian_and_dot(self.model, self.data, v) for c in self._holo + self._nonholo]
+        if pairs:
+            Jc = np.vstack([Jc] + [p[0] for p in pairs])
         if self.loops:
             dJ = self.data.dJ
             Pd = Jp @ v  # (E, 3) point velocities
@@ -393,8 +442,8 @@ class Robot:
                 dJc = np.vstack([dJc, self._weld_rows @ dJang.reshape(3 * E, self.nv)])
         else:
             dJc = np.zeros((0, self.nv))
-        if self.constraints:
-            dJc = np.vstack([dJc] + [c.jacobian_dot(self.model, self.data, v) for c in self._holo + self._nonholo])
+        if pairs:
+            dJc = np.vstack([dJc] + [p[1] for p in pairs])
         return Jc, dJc
 
     def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -561,7 +610,14 @@ class Robot:
             if info or info2 or not np.all(np.isfinite(Jdi)) or (check and not (_cond1(Jd, Jdi) < self.singular_cond)):
                 raise SingularityError(self._rank_message(Jd))
         else:
-            Jdi = np.linalg.pinv(Jd)
+            # redundant rows (e.g. the lateral rows of two wheels on one axle): least squares,
+            # Jd^+ = (Jd^T Jd)^-1 Jd^T, exact when the rows are consistent (Jd of full column rank)
+            G = Jd.T @ Jd
+            lu, piv, info = lapack.dgetrf(G)
+            Gi, info2 = lapack.dgetri(lu, piv)[:2] if info == 0 else (None, 1)
+            if info or info2 or not np.all(np.isfinite(Gi)) or (check and not (_cond1(G, Gi) < self.singular_cond ** 2)):
+                raise SingularityError(self._rank_message(Jd))
+            Jdi = Gi @ Jd.T
         S[self.idx_vd] = -Jdi @ Jc[:, self.idx_vi]
         return S, Jdi
 
@@ -756,6 +812,21 @@ class Robot:
     def constrained_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Gauss's principle for any constraint set: a = a_f - M^-1 J^T (J M^-1 J^T)^+ (J a_f + dJ v),
         a_f = M^-1 (tau - h). Redundant rows (rank-deficient J) are handled by the pseudo-inverse."""
+        return self._gauss(q, v, tau)[0]
+
+    def constraint_forces(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(a, lambda): the acceleration and the constraint forces of every always-active row, from the
+        KKT system ``M a + h = tau + J_c^T lambda``, ``J_c a + dJ_c v = 0``.
+
+        ``lambda`` (nc,) is in the rows' units (N along a contact direction, N or N m for loops),
+        ordered as :meth:`constraint_jacobian`. Redundant rows (two wheels on one axle share their
+        lateral row) have no unique split: this is the minimum-norm one (the pseudo-inverse of
+        ``J M^-1 J^T``); ``J_c^T lambda`` is unique."""
+        a, lam = self._gauss(q, v, tau)
+        return a, -lam
+
+    def _gauss(self, q, v, tau):
+        """(a, mu) with a = a_f - M^-1 J^T mu, mu = (J M^-1 J^T)^+ (J a_f + dJ v)."""
         m, d = self.model, self.data
         M = pin.crba(m, d, q)
         h = pin.nonLinearEffects(m, d, q, v)
@@ -767,8 +838,8 @@ class Robot:
         af = lapack.dpotrs(c, tau - h)[0]
         MiJt = lapack.dpotrs(c, Jc.T)[0]
         G = Jc @ MiJt
-        lam = np.linalg.lstsq(G, Jc @ af + dJc @ v, rcond=1e-12)[0]
-        return af - MiJt @ lam
+        lam = _pinv_sym_solve(G, Jc @ af + dJc @ v)
+        return af - MiJt @ lam, lam
 
     def reduced_forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau_a: np.ndarray) -> np.ndarray:
         """Full acceleration from the reduced terms: u' = M_r^-1 (B_r tau_a - C_r u - G_r), v' = S u' + Sdot u."""
@@ -847,7 +918,7 @@ class Robot:
             if nr < 1e-8:
                 break
         Jc = self.constraint_jacobian(q)
-        v = v - np.linalg.lstsq(Jc, Jc @ v, rcond=1e-12)[0]
+        v = v - Jc.T @ _pinv_sym_solve(Jc @ Jc.T, Jc @ v)  # minus the min-norm solution of Jc x = Jc v
         return q, v, nr
 
     def __repr__(self) -> str:

@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .errors import ConfigError
+
 #: trace colours per log (RGB hex), cycled
 PALETTE = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B)
 #: URDF cylinders are along z, meshcat/three.js cylinders along y: rotate +90 deg about x
@@ -134,8 +136,24 @@ def _nearest(t: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.where(better, prev, idx)
 
 
+#: frame rates a scene accepts [frames per second]
+FPS_RANGE = (1, 120)
+
+
+def check_fps(fps) -> int:
+    """The frame rate as an int; :class:`ConfigError` unless it is an integer in :data:`FPS_RANGE`."""
+    lo, hi = FPS_RANGE
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not lo <= fps <= hi:
+        raise ConfigError(f"scene frame rate fps = {fps!r}: must be a whole number of frames per second from {lo} "
+                          f"to {hi}")
+    return int(fps)
+
+
 def frame_times(duration: float, fps: int) -> np.ndarray:
     """Frame times k / fps, k = 0 .. floor(duration fps)."""
+    fps = check_fps(fps)
+    if not np.isfinite(duration) or duration < 0:
+        raise ConfigError(f"scene: the logs span {duration} s; a scene needs a finite, non-negative duration")
     n = int(np.floor(duration * fps + 1e-9))
     return np.arange(n + 1) / float(fps)
 
@@ -155,7 +173,14 @@ def _extras(extras) -> dict:
     e.setdefault("dims", 3)
     e.setdefault("ground", None)
     e.setdefault("view", None)
+    e.setdefault("overlay", False)
+    e.setdefault("lines", [])
+    e.setdefault("trail", "full")
     return e
+
+
+#: chunks of a growing trail (each appears when the robot reaches its first sample)
+TRAIL_CHUNKS = 80
 
 
 def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, spacing: float | None = None):
@@ -167,7 +192,11 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     3: spheres), ``ground`` (``{"center": [x, y, z], "size": [lx, ly]}``: a flat 1 cm thick box whose top
     face is centred at ``center``, drawn once under all copies), ``view`` (``{"target": [x, y, z],
     "position": [x, y, z]}``: world points the camera orbits and starts from, instead of the default
-    three-quarter view).
+    three-quarter view), ``overlay`` (True: every copy at the same place instead of side by side, for
+    mobile robots compared on one path), ``lines`` (``[{"points": (n, 3), "color": 0xRRGGBB, "name":
+    str}]``: extra paths drawn once, e.g. a planned approach segment), ``trail`` (``"full"``: the whole
+    trace from the start; ``"growing"``: the trace appears behind the robot as it moves, in
+    :data:`TRAIL_CHUNKS` pieces, each parked below the floor until the robot reaches it).
     """
     import meshcat.geometry as mg
     import meshcat.transformations as mt
@@ -175,9 +204,14 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
 
     ex = _extras(extras)
     gm, visuals = robot_visuals(robot)
-    spacing = spacing or footprint(robot, gm)
+    spacing = 0.0 if ex["overlay"] else (spacing or footprint(robot, gm))
     labels = list(logs) or [robot.name]
     n = len(labels)
+    for label, lg in logs.items():  # a log of another robot (or a corrupted one) cannot be drawn
+        q = np.asarray(lg.q)
+        if q.ndim != 2 or q.shape[1] != robot.nq or len(q) != len(lg.t):
+            raise ConfigError(f"scene: the log of '{label}' has configurations of shape {q.shape}, robot "
+                              f"'{robot.name}' needs ({len(lg.t)}, {robot.nq}); it is not a log of this robot")
     T_end = max((float(lg.t[-1]) for lg in logs.values() if len(lg.t)), default=0.0)
     times = frame_times(T_end, fps)
     anim = Animation(default_framerate=fps)
@@ -189,6 +223,8 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
         lx, ly = (float(v) for v in ex["ground"]["size"])
         root["ground"].set_object(mg.Box([lx, ly, 0.01]), mg.MeshLambertMaterial(color=0xB8B4A8))
         root["ground"].set_transform(mt.translation_matrix(gc - [0.0, 0.0, 0.005]))
+    for j, ln in enumerate(ex["lines"]):
+        root["lines"][_safe(ln.get("name", f"line{j}"))].set_object(_line(ln["points"], int(ln.get("color", 0x222222)), 3.0))
     for k, label in enumerate(labels):
         offset = np.array([0.0, (k - (n - 1) / 2.0) * spacing, 0.0])
         grp = root[_safe(label)]
@@ -216,9 +252,13 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
                 grp["obstacles"][f"o{j}"].set_transform(mt.translation_matrix(c))
         if log is not None and len(log.t) > 1:
             step = max(1, len(log.t) // 1500)
-            grp["trace"].set_object(_line(np.asarray(log.x)[::step, :3], color, 3.0))
-            # ---- animation: moving bodies only (visuals on joint 0 are fixed to the world)
             idx = _nearest(np.asarray(log.t, float), times)
+            X = np.asarray(log.x)[:, :3]
+            if ex["trail"] == "growing":
+                _growing_trail(anim, grp["trace"], X, idx, color)
+            else:
+                grp["trace"].set_object(_line(X[::step], color, 3.0))
+            # ---- animation: moving bodies only (visuals on joint 0 are fixed to the world)
             moving = [vi for vi in visuals if vi.joint != 0]
             for f, i in enumerate(idx):
                 Ps = _placements(robot, gm, log.q[i], cache)
@@ -228,6 +268,36 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     first = next((lg for lg in logs.values() if len(lg.q)), None)
     _camera(vis, spacing, n, robot, gm, None if first is None else np.asarray(first.q[0], float), ex["view"])
     return anim
+
+
+def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> None:
+    """The trace X (n, 3) in chunks that appear at the frame whose sample reaches their end: until then
+    a chunk is parked far below the floor (an animated translation, like the robot's bodies; meshcat's
+    own visibility handling overrides an animated ``visible`` property)."""
+    import meshcat.transformations as mt
+
+    nf = len(idx)
+    away, home = mt.translation_matrix([0.0, 0.0, -1e4]), np.eye(4)
+    bounds = np.unique(np.linspace(0, len(X) - 1, TRAIL_CHUNKS + 1).round().astype(int))
+    for c in range(len(bounds) - 1):
+        a, b = int(bounds[c]), int(bounds[c + 1])
+        seg = X[a: b + 1: max(1, (b - a) // 40)]
+        if len(seg) < 2:
+            seg = X[[a, b]]
+        name = f"c{c:03d}"
+        node[name].set_object(_line(np.vstack([seg, X[b]]), color, 3.0))
+        f_on = int(np.searchsorted(idx, b))  # first frame showing the robot at or past the chunk's end
+        node[name].set_transform(home if f_on == 0 else away)
+        with anim.at_frame(node, 0) as frame:
+            frame[name].set_transform(home if f_on == 0 else away)
+        if 0 < f_on < nf:
+            with anim.at_frame(node, f_on - 1) as frame:
+                frame[name].set_transform(away)
+            with anim.at_frame(node, f_on) as frame:
+                frame[name].set_transform(home)
+        # a key at the last frame: every chunk's clip lasts the whole animation (they loop together)
+        with anim.at_frame(node, nf - 1) as frame:
+            frame[name].set_transform(home if f_on < nf else away)
 
 
 def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:

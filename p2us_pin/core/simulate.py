@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from .budget import check_values
 from .errors import SimulationDiverged
 from .robot import Robot
 
@@ -124,6 +125,24 @@ class SimulationLog:
         return out
 
 
+def lie_group_blocks(model: pin.Model) -> list[tuple[int, int]]:
+    """Velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
+    spherical, planar, continuous); on every other joint the chart rate is the velocity itself."""
+    return [(jm.idx_v, jm.idx_v + jm.nv) for jm in model.joints[1:] if jm.nq != jm.nv]
+
+
+def chart_velocity(model: pin.Model, lie_blocks, q0: np.ndarray, xi: np.ndarray, vel: np.ndarray) -> np.ndarray:
+    """xi' with d/dt (q0 (+) xi) = vel: solve dIntegrate(q0, xi) xi' = vel on the Lie-group blocks
+    (the Runge-Kutta-Munthe-Kaas stage rate in the local chart at q0)."""
+    if not lie_blocks:
+        return vel
+    D = pin.dIntegrate(model, q0, xi, pin.ArgumentPosition.ARG1)
+    out = vel.copy()
+    for a, b in lie_blocks:
+        out[a:b] = lapack.dgesv(D[a:b, a:b], vel[a:b])[2]
+    return out
+
+
 def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
     """Task position and energies of every logged state (off the hot path)."""
     n = len(log.t)
@@ -142,6 +161,13 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
+
+
+def log_values(robot: Robot, n_steps: float, n_states: int = 0, n_commands: int = 0) -> float:
+    """float64 values of the log of ``n_steps`` steps: t, q, v, efforts, disturbance, residual,
+    reference (task and actuated), task position, energies, and actuator states and commands."""
+    per = 1 + robot.nq + robot.nv + 4 * robot.na + 2 * robot.nx + 4 + n_states + n_commands
+    return (float(n_steps) + 1.0) * per
 
 
 def simulate(
@@ -181,8 +207,10 @@ def simulate(
 
     if integrator not in ("rk4", "semi_implicit"):
         raise ValueError(f"integrator '{integrator}': use 'rk4' or 'semi_implicit'")
-    if dt <= 0 or duration <= 0:
-        raise ValueError("dt and duration must be positive")
+    if not (dt > 0 and duration > 0 and np.isfinite(dt) and np.isfinite(duration)):
+        raise ValueError(f"dt and duration must be positive and finite (got dt = {dt}, duration = {duration})")
+    check_values(log_values(robot, duration / dt), f"the simulation log ({duration / dt:.3g} steps of dt = {dt:g} s)",
+                 "use a larger dt or a shorter duration")
     m = robot.model
     nominal = nominal or robot
     n = int(round(duration / dt))
@@ -247,19 +275,10 @@ def simulate(
         return (accel(tt, qq, vv, fa=np.asarray(actuation.force(tt, qq, vv, xs, command), float)),
                 actuation.rate(tt, qq, vv, xs, command))
 
-    # velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
-    # spherical, planar, continuous); on every other joint the chart rate is the velocity itself
-    lie_blocks = [(jm.idx_v, jm.idx_v + jm.nv) for jm in m.joints[1:] if jm.nq != jm.nv]
+    lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
-        """xi' with d/dt (q0 (+) xi) = vel: solve dIntegrate(q0, xi) xi' = vel on the Lie-group blocks."""
-        if not lie_blocks:
-            return vel
-        D = pin.dIntegrate(m, q0, xi, pin.ArgumentPosition.ARG1)
-        out = vel.copy()
-        for a, b in lie_blocks:
-            out[a:b] = lapack.dgesv(D[a:b, a:b], vel[a:b])[2]
-        return out
+        return chart_velocity(m, lie_blocks, q0, xi, vel)
 
     def diverged(t, why):
         return f"simulation diverged at t = {t:.4f} s: {why}"

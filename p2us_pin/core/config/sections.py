@@ -9,17 +9,24 @@
 from __future__ import annotations
 
 import math
-from typing import Literal, Union
+from typing import Annotated, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
 
+from ..budget import check_values
 from .base import Strict
+
+#: values logged per simulation step by the smallest possible robot (t, q, v, an actuator's effort
+#: and disturbance, residual, energies): the config-level lower bound of the log size; the exact
+#: size, from the robot, is checked again before the run (see :func:`p2us_pin.core.simulate.log_values`)
+MIN_LOG_VALUES_PER_STEP = 8
 
 
 class ScenarioSection(Strict):
     """``[scenario]``: identity of the run."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$", description="folder-safe name (results/<name>-<timestamp>)")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.\-]+$", max_length=100,
+                      description="folder-safe name (results/<name>-<timestamp>)")
     description: str = ""
     seed: int = Field(default=0, ge=0, description="master seed, recorded in the outputs")
     kind: str = Field(default="tracking", description="scenario kind (a registered name, see `p2us-pin list`)")
@@ -80,16 +87,15 @@ class DisturbanceSection(Strict):
         return self
 
 
-class SimulationSection(Strict):
-    """``[simulation]``: plant step, controller period (zero-order hold) and integrator."""
+class TimingSection(Strict):
+    """Simulated duration [s], plant step dt [s] and control period [s] (a multiple of dt; default dt)."""
 
     duration: float = Field(default=10.0, gt=0.0, le=3600.0)
     dt: float = Field(default=1e-3, gt=0.0, le=0.1)
     control_dt: float | None = Field(default=None, gt=0.0)
-    integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
     @model_validator(mode="after")
-    def _multiple(self) -> "SimulationSection":
+    def _multiple(self):
         if self.control_dt is None:
             self.control_dt = self.dt
         r = self.control_dt / self.dt
@@ -97,7 +103,17 @@ class SimulationSection(Strict):
             raise ValueError(f"control_dt = {self.control_dt} must be a positive multiple of dt = {self.dt}")
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} is longer than duration = {self.duration}")
+        steps = self.duration / self.dt
+        check_values(steps * MIN_LOG_VALUES_PER_STEP,
+                     f"the simulation log ({steps:.3g} steps of dt, at least {MIN_LOG_VALUES_PER_STEP} values each)",
+                     "use a larger dt or a shorter duration")
         return self
+
+
+class SimulationSection(TimingSection):
+    """``[simulation]``: plant step, controller period (zero-order hold) and integrator."""
+
+    integrator: Literal["rk4", "semi_implicit"] = "rk4"
 
 
 class StudySection(Strict):
@@ -105,7 +121,7 @@ class StudySection(Strict):
 
     kind: Literal["uncertainty_sweep"] = "uncertainty_sweep"
     levels: list[float] = Field(min_length=1)
-    seeds: list[int] = Field(default_factory=lambda: [0], min_length=1)
+    seeds: list[Annotated[int, Field(ge=0)]] = Field(default_factory=lambda: [0], min_length=1)
 
     @field_validator("levels")
     @classmethod

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ...core.errors import ConfigError
+from ...core.files import file_errors, read_npz
 
 
 def save_trajectory(path, tr, w, model: str) -> None:
@@ -25,25 +26,26 @@ def save_trajectory(path, tr, w, model: str) -> None:
 
 
 def load_trajectory(path) -> list[dict]:
-    """Inverse of :func:`save_trajectory`: a list of per-domain dicts."""
+    """Inverse of :func:`save_trajectory`: a list of per-domain dicts. An unreadable, empty, truncated
+    or corrupted file is a one-line :class:`~p2us_pin.core.errors.FileError` naming it (the core's
+    reader: every array loaded now, no pickle executed)."""
     path = Path(path)
-    try:
-        z = np.load(path)
-        files = z.files
-    except (OSError, ValueError, EOFError) as exc:
-        raise ConfigError(f"{path}: not a trajectory.npz written by optimize-gait ({exc})") from None
+    z = read_npz(path, "trajectory")
     doms = {}
-    for key in files:
-        if not key.startswith("d"):
-            continue
-        head, rest = key.split("_", 1)
-        i = int(head[1:])
-        name, field = rest.split("_", 1)
-        d = doms.setdefault(i, {"name": name, "f": {}})
-        if field.startswith("f_"):
-            d["f"][field[2:]] = z[key]
-        else:
-            d[field] = z[key]
+    with file_errors(path, "read trajectory"):
+        for key in z:
+            if not key.startswith("d"):
+                continue
+            head, rest = key.split("_", 1)
+            i = int(head[1:])
+            name, field = rest.split("_", 1)
+            d = doms.setdefault(i, {"name": name, "f": {}})
+            if field.startswith("f_"):
+                d["f"][field[2:]] = z[key]
+            else:
+                d[field] = z[key]
+            if not (np.issubdtype(z[key].dtype, np.number) or z[key].dtype == bool):
+                raise ValueError(f"array '{key}' does not hold numbers")
     if not doms:
         raise ConfigError(f"{path}: no gait domains in this file (not written by optimize-gait?)")
     return [doms[i] for i in sorted(doms)]
