@@ -29,7 +29,7 @@
   </joint>
   <link name="base_link">
     <inertial><origin xyz="0 0 0"/><mass value="9.6"/>
-      <inertia ixx="1.0" ixy="0" ixz="0" iyy="2.0" iyz="0" izz="4.89975"/></inertial>
+      <inertia ixx="2.5" ixy="0" ixz="0" iyy="2.5" iyz="0" izz="4.89975"/></inertial>
     <visual name="chassis"><origin xyz="-0.15 0 0.08"/><geometry><box size="0.7 0.84 0.12"/></geometry>
       <material name="chassis_blue"><color rgba="0.25 0.45 0.75 1"/></material></visual>
     <visual name="heading"><origin xyz="0.16 0 0.145"/><geometry><box size="0.12 0.06 0.01"/></geometry>

@@ -6,7 +6,7 @@ and the position error ``|e| = sqrt(e_x^2 + e_y^2)`` [m].
 
 * steady state (the last ``window`` seconds): ``ss_max_{x,y}_m`` = max |e_x|, |e_y|,
   ``ss_max_theta_rad``, and the RMS values ``ss_rms_*``;
-* settling time ``settle_s``: the first time after which |e| stays below ``fraction`` |e(0)|;
+* settling time ``settle_s``: the first time after which |e| stays below ``fraction`` |e(0)| (None: never within the run);
 * ``rms_m``, ``max_m`` of |e| over the run, ``max_after_m`` over t >= ``after``;
 * inputs: peak |command| per component over the run and over the first ``start_window`` seconds.
 """
@@ -41,13 +41,14 @@ def errors(P: np.ndarray, Pr: np.ndarray) -> np.ndarray:
     return E
 
 
-def settling_time(t: np.ndarray, e: np.ndarray, fraction: float) -> float:
-    """First time after which e stays below fraction * e[0] (0 if it always does, inf if never)."""
+def settling_time(t: np.ndarray, e: np.ndarray, fraction: float) -> float | None:
+    """First time after which e stays below fraction * e[0] (0 if it always does, None if it never
+    settles within the run: "not settled" is not a number, so metrics stay finite or absent)."""
     above = np.flatnonzero(e > fraction * e[0])
     if not len(above):
         return 0.0
     k = above[-1] + 1
-    return float(t[k]) if k < len(t) else float("inf")
+    return float(t[k]) if k < len(t) else None
 
 
 def tracking(t: np.ndarray, E: np.ndarray, window: float, fraction: float = 0.05, after: float = 5.0) -> dict:
@@ -56,7 +57,7 @@ def tracking(t: np.ndarray, E: np.ndarray, window: float, fraction: float = 0.05
     ss = t >= t[-1] - window - 1e-12
     m = {"rms_m": float(np.sqrt(np.mean(en ** 2))), "max_m": float(en.max()), "initial_m": float(en[0]),
          "final_m": float(en[-1]), "settle_s": settling_time(t, en, fraction),
-         "max_after_m": float(en[t >= after].max()) if np.any(t >= after) else float("nan")}
+         "max_after_m": float(en[t >= after].max()) if np.any(t >= after) else None}
     for i, k in enumerate(("x_m", "y_m", "theta_rad")):
         m[f"ss_max_{k}"] = float(np.abs(E[ss, i]).max())
         m[f"ss_rms_{k}"] = float(np.sqrt(np.mean(E[ss, i] ** 2)))
