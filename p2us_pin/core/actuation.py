@@ -11,6 +11,13 @@ An actuation model sits between the controller and those efforts:
 * ``step(t, dt, q, v, xa, u) -> xa`` — its states one plant step later (it may sub-step stiff
   dynamics internally); the simulator calls it once per plant step with the state at the start.
 
+A model whose states obey an ODE ``xa' = rate(t, q, v, xa, u)`` coupled to the mechanics (chamber
+pressures driven by the piston velocity, the force driven by the pressures) sets ``continuous =
+True``: the simulator then integrates ``xa`` in the same Runge-Kutta stages as (q, v), evaluates
+``force`` at every stage (so the coupling is 4th order, not a one-step lag) and, after each step,
+calls ``project(t, dt, xa) -> xa`` (bounds such as pressures clamped to [return, supply]; the model
+counts what it clamps). ``step`` is then not called.
+
 :class:`JointEffort` is the ideal actuator (the command is the efforts, optionally saturated).
 """
 
@@ -23,6 +30,8 @@ class Actuation:
     """Base class: an ideal, stateless mapping command -> efforts (override what you need)."""
 
     command: str = "effort"
+    #: True: states integrated by the simulator's RK stages through :meth:`rate`, :meth:`force` per stage
+    continuous: bool = False
 
     def n_commands(self, robot) -> int:
         return robot.na
@@ -36,21 +45,47 @@ class Actuation:
     def step(self, t: float, dt: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
         return xa
 
+    def rate(self, t: float, q: np.ndarray, v: np.ndarray, xa: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Time derivative of the states (continuous models only)."""
+        return np.zeros_like(xa)
+
+    def project(self, t: float, dt: float, xa: np.ndarray) -> np.ndarray:
+        """States after a step of a continuous model, brought back inside their bounds."""
+        return xa
+
     def params(self) -> dict:
         return {"kind": type(self).__name__, "command": self.command}
 
 
 class JointEffort(Actuation):
-    """Ideal joint actuators: tau_a = clip(u, -limit, limit) (``limit`` None: no saturation)."""
+    """Ideal joint actuators with optional saturation and viscous joint friction:
+
+        tau_a = clip(u, -limit, limit) - viscous * va
+
+    ``limit`` [N or N m] (None: no saturation), ``viscous`` [N s/m or N m s/rad] on the actuated
+    joints' velocities ``va`` (None: none; the friction is evaluated at the start of each plant step
+    and held over it, like the command)."""
 
     command = "effort"
 
-    def __init__(self, limit: np.ndarray | float | None = None):
+    def __init__(self, limit: np.ndarray | float | None = None, viscous: np.ndarray | float | None = None):
         self.limit = None if limit is None else np.asarray(limit, float)
+        self.viscous = None if viscous is None else np.asarray(viscous, float)
+        self._idx_va = None
+
+    def initial_state(self, robot, q, v):
+        self._idx_va = robot.idx_va
+        return np.zeros(0)
 
     def force(self, t, q, v, xa, u):
         u = np.asarray(u, float)
-        return u if self.limit is None else np.clip(u, -self.limit, self.limit)
+        f = u if self.limit is None else np.clip(u, -self.limit, self.limit)
+        if self.viscous is not None:
+            if self._idx_va is None:
+                raise ValueError("JointEffort with viscous friction: call initial_state(robot, q, v) first")
+            f = f - self.viscous * v[self._idx_va]
+        return f
 
     def params(self) -> dict:
-        return {"kind": "JointEffort", "limit": None if self.limit is None else np.atleast_1d(self.limit).tolist()}
+        return {"kind": "JointEffort", "limit": None if self.limit is None else np.atleast_1d(self.limit).tolist(),
+                "viscous": None if self.viscous is None else np.atleast_1d(self.viscous).tolist()}

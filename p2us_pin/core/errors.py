@@ -68,3 +68,7 @@ class QPSolveError(SimulationDiverged):
         super().__init__(message, log)
         self.tick = tick
         self.status = status
+
+
+class DesignError(P2usError):
+    """A controller design step has no solution (e.g. infeasible LMIs); the message names the condition."""
