@@ -11,6 +11,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 from p2us_pin.cli import main
 
 from conftest import ROOT  # noqa: E402  (the repository root)
@@ -82,11 +85,27 @@ def test_controllers_live_in_the_package_namespace(tmp_path):
 
 
 def test_p2us_maneuver1_metrics_identical_to_before_the_redesign(tmp_path):
-    """metrics.json of the default scenario equals, to the last digit, the one recorded before the
-    architecture change (same seeds): tests/data/baseline_metrics.json."""
+    """metrics.json of the default scenario equals the one recorded before the architecture change
+    (same seeds): tests/data/baseline_metrics.json.
+
+    On the CPU it was recorded on the two are equal to the last digit. numpy's BLAS picks its kernels
+    by CPU (e.g. AVX-512 or AVX2), which changes the last bits of a matrix product; over the 10 000 steps
+    of a closed loop that becomes ~1e-11 relative on another CPU (7.1e-11 measured on an AVX2-only
+    machine against the recording one). The test allows 1e-9 relative."""
     base = json.loads((TESTS / "data" / "baseline_metrics.json").read_text())["p2us_maneuver1"]
     assert main(["run", "p2us_maneuver1", "--out", str(tmp_path / "m1"), "--quiet"]) == 0
     m = json.loads((tmp_path / "m1" / "metrics.json").read_text())
-    assert m["controllers"] == base["controllers"]
+    assert m["controllers"].keys() == base["controllers"].keys()
+    worst = 0.0
+    for label, metrics in base["controllers"].items():
+        assert m["controllers"][label].keys() == metrics.keys(), label
+        for k, v in metrics.items():
+            got = m["controllers"][label][k]
+            worst = max(worst, abs(got - v) / max(abs(v), 1e-300))
+            assert got == pytest.approx(v, rel=1e-9, abs=0.0), (label, k)
+    print(f"largest relative deviation from the recorded baseline: {worst:.1e}")
     for k, v in base["plan"].items():
-        assert m["plan"][k] == v, k
+        if isinstance(v, (float, list)):
+            np.testing.assert_allclose(m["plan"][k], v, rtol=1e-9, atol=1e-15, err_msg=k)
+        else:
+            assert m["plan"][k] == v, k

@@ -102,7 +102,7 @@ def test_plant_reports_a_failed_qp_with_the_tick():
     """A QP that cannot solve is never used silently: the plant raises naming the tick and the status."""
     from p2us_pin.core.errors import QPSolveError
     robot, q = _standing()
-    plant = ContactPlant(robot, mu=0.6, max_iter=1, eps_abs=1e-15)
+    plant = ContactPlant(robot, mu=0.6, max_iter=1, eps_abs=0.0)   # a tolerance no iterate meets
     with pytest.raises(QPSolveError, match=r"tick 7 .*status PROXQP_MAX_ITER_REACHED") as e:
         plant.step(q, np.zeros(9), np.zeros(9), tick=7, t=0.007)
     assert e.value.tick == 7 and e.value.status == "PROXQP_MAX_ITER_REACHED"
