@@ -1,6 +1,6 @@
 """The 3-[P2(US)] stepped by MuJoCo next to p2us-pin, same mechanism, spring and initial state.
 
-The MJCF is generated from the Pinocchio model built from ``urdf/p2us.urdf`` (physical model): one
+The MJCF is written by the product exporter (:mod:`p2us_pin.core.mjcf`, ``p2us-pin export-mjcf``) from ``urdf/p2us.urdf``: one
 MuJoCo body per Pinocchio joint with the same placement, joint axis and inertia (mass, COM, full
 inertia tensor), the platform on a free joint, and each of the 6 ``<loop>`` ball closures as an
 ``<equality><connect site1 site2>`` between sites at the two closing points. Each actuated slider
@@ -26,9 +26,9 @@ import time
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 import p2us_pin as pp
+from p2us_pin.core import mjcf
 
 POSE = np.array([0.01, -0.01, -0.30])  # m, mid-workspace
 K_SPRING = 300.0  # N/m
@@ -36,98 +36,12 @@ VA0 = 0.05 * np.array([1.0, -0.5, 0.3])  # m/s
 DT = 1e-3
 
 
-def _f(x) -> str:
-    return " ".join(f"{float(c):.17g}" for c in np.ravel(x))
+def mjcf_from_robot(robot, spring=None, integrator="Euler", solref=None, solimp=None) -> str:
+    """The product's MJCF writer (:mod:`p2us_pin.core.mjcf`) at this benchmark's step."""
+    return mjcf.mjcf_string(robot, spring=spring, integrator=integrator, timestep=DT, solref=solref, solimp=solimp)
 
 
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    q = pin.Quaternion(R)
-    return np.array([q.w, q.x, q.y, q.z])
-
-
-def _joint_xml(jm, name: str) -> str:
-    sn = jm.shortname()
-    if sn == "JointModelFreeFlyer":
-        return f'<freejoint name="{name}"/>'
-    if sn.startswith("JointModelPrismatic") or sn.startswith("JointModelP"):
-        kind = "slide"
-    elif sn.startswith("JointModelRevolute") or sn.startswith("JointModelR"):
-        kind = "hinge"
-    else:
-        raise ValueError(f"joint '{name}' of type {sn} has no MJCF counterpart here")
-    axis = np.asarray(jm.extract().axis, float) if sn.endswith("Unaligned") else np.eye(3)["XYZ".index(sn[-1])]
-    return f'<joint name="{name}" type="{kind}" axis="{_f(axis)}" limited="false"/>'
-
-
-def mjcf_from_robot(robot: pp.Robot, spring: pp.JointSpring | None = None, integrator: str = "Euler",
-                    solref: str | None = None, solimp: str | None = None) -> str:
-    """MJCF text of a p2us-pin Robot: tree bodies, joints, inertias, loop closures as connect sites.
-
-    ``solref`` / ``solimp``: optional MuJoCo constraint softness of the connect equalities
-    (default: MuJoCo's own, solref = "0.02 1", solimp = "0.9 0.95 0.001")."""
-    soft = (f' solref="{solref}"' if solref else "") + (f' solimp="{solimp}"' if solimp else "")
-    m = robot.model
-    children: dict[int, list[int]] = {j: [] for j in range(m.njoints)}
-    for j in range(1, m.njoints):
-        children[m.parents[j]].append(j)
-    sites: dict[int, list[str]] = {j: [] for j in range(m.njoints)}
-    eq = []
-    for i, (e1, e2) in enumerate(zip(robot._ends1, robot._ends2)):
-        for k, e in ((1, e1), (2, e2)):
-            sites[e.joint].append(f'<site name="loop{i}_{k}" pos="{_f(e.placement.translation)}" size="0.004"/>')
-        eq.append(f'<connect name="{robot.loops[i].name}" site1="loop{i}_1" site2="loop{i}_2"{soft}/>')
-    springs = {}
-    if spring is not None:
-        for n, k, r in zip(robot.actuated_joints, spring.k, spring.rest):
-            springs[n] = f' stiffness="{float(k):.17g}" springref="{float(r):.17g}"'
-
-    def body(j: int, indent: str) -> str:
-        M = m.jointPlacements[j]
-        Y = m.inertias[j]
-        I = Y.inertia
-        jx = _joint_xml(m.joints[j], m.names[j])
-        if m.names[j] in springs:
-            jx = jx.replace("/>", springs[m.names[j]] + "/>")
-        s = f'{indent}<body name="b_{m.names[j]}" pos="{_f(M.translation)}" quat="{_f(_quat_wxyz(M.rotation))}">\n'
-        s += f"{indent}  {jx}\n"
-        s += (f'{indent}  <inertial pos="{_f(Y.lever)}" mass="{Y.mass:.17g}" '
-              f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>\n')
-        for st in sites[j]:
-            s += f"{indent}  {st}\n"
-        for c in children[j]:
-            s += body(c, indent + "  ")
-        return s + f"{indent}</body>\n"
-
-    g = m.gravity.linear
-    out = f'<mujoco model="{robot.name}">\n'
-    out += f'  <option timestep="{DT}" gravity="{_f(g)}" integrator="{integrator}">\n'
-    out += '    <flag contact="disable" energy="enable"/>\n  </option>\n  <worldbody>\n'
-    for c in children[0]:
-        out += body(c, "    ")
-    out += "  </worldbody>\n  <equality>\n" + "".join(f"    {e}\n" for e in eq) + "  </equality>\n</mujoco>\n"
-    return out
-
-
-def mj_state_from_pin(robot: pp.Robot, mjm, q: np.ndarray, v: np.ndarray):
-    """MuJoCo (qpos, qvel) of a Pinocchio state (joint-by-joint, by name)."""
-    m, d = robot.model, robot.data
-    pin.forwardKinematics(m, d, q)
-    qpos, qvel = np.zeros(mjm.nq), np.zeros(mjm.nv)
-    for j in range(1, m.njoints):
-        jm = m.joints[j]
-        jid = mujoco.mj_name2id(mjm, mujoco.mjtObj.mjOBJ_JOINT, m.names[j])
-        a, b = mjm.jnt_qposadr[jid], mjm.jnt_dofadr[jid]
-        if jm.shortname() == "JointModelFreeFlyer":
-            oMi = d.oMi[j]
-            qpos[a: a + 3] = oMi.translation
-            qpos[a + 3: a + 7] = _quat_wxyz(oMi.rotation)
-            vl = v[jm.idx_v: jm.idx_v + 6]  # local linear, local angular
-            qvel[b: b + 3] = oMi.rotation @ vl[:3]
-            qvel[b + 3: b + 6] = vl[3:]
-        else:
-            qpos[a] = q[jm.idx_q]
-            qvel[b] = v[jm.idx_v]
-    return qpos, qvel
+mj_state_from_pin = mjcf.mujoco_state
 
 
 def setup():

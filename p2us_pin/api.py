@@ -50,6 +50,16 @@ def tune(config_or_path: Any, label: str, **kw) -> dict:
     return tune_scenario(coerce_config(config_or_path), label, **kw)
 
 
+def export_mjcf(urdf: Any, out: str | os.PathLike | None = None, **kw):
+    """Write the MuJoCo MJCF of a robot (URDF path, bundled name or Robot) and return its path
+    (:func:`p2us_pin.core.mjcf.write_mjcf`; ``p2us-pin export-mjcf``)."""
+    from .core.loading import load_robot
+    from .core.mjcf import write_mjcf
+
+    robot = urdf if hasattr(urdf, "model") else load_robot(urdf)
+    return write_mjcf(robot, out, **kw)
+
+
 def list_registered() -> dict:
     """Bundled robots and configs, registered controllers, scenario kinds, reference kinds and sources."""
     from .controllers.registry import CONTROLLERS
@@ -62,5 +72,5 @@ def list_registered() -> dict:
             "families": {k: f.description for k, f in sorted(registry.FAMILIES.items())}}
 
 
-__all__ = ["RunSpec", "Results", "coerce_config", "execute", "list_registered", "load_config", "load_results",
+__all__ = ["RunSpec", "Results", "coerce_config", "execute", "export_mjcf", "list_registered", "load_config", "load_results",
            "run", "run_one", "tune", "validate_config"]

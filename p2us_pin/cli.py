@@ -1,7 +1,7 @@
 """The ``p2us-pin`` command line. Every command is one call of the Python API (:mod:`p2us_pin.api`).
 
 Commands: ``run [CONFIG] [--out DIR]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``,
-``plan CONFIG``, ``info URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``.
+``plan CONFIG``, ``info URDF``, ``export-mjcf URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``.
 Exit codes: 0 success, 2 bad input or a diverged simulation (one-line message on stderr, no
 traceback), 1 internal failure.
 """
@@ -256,6 +256,14 @@ def _optimize_gait(args) -> int:
     return 0
 
 
+def _export_mjcf(args) -> int:
+    from .api import export_mjcf
+
+    path = export_mjcf(args.urdf, args.out, integrator=args.integrator, timestep=args.dt)
+    print(f"written {path}")
+    return 0
+
+
 def _list(args) -> int:
     from .api import list_registered
 
@@ -327,6 +335,12 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("config", help="gait config (path or bundled name)")
     pg.add_argument("--out", default=None, help="folder for gait.json, trajectory.npz, plots and scene")
     pg.set_defaults(func=_optimize_gait)
+    pm = sub.add_parser("export-mjcf", help="write the MuJoCo MJCF of a robot (loops as connect/weld equalities)")
+    pm.add_argument("urdf", help="URDF path or bundled robot name")
+    pm.add_argument("--out", default=None, help="MJCF file or folder (default ./<robot>.xml)")
+    pm.add_argument("--integrator", choices=["Euler", "RK4", "implicit", "implicitfast"], default="Euler")
+    pm.add_argument("--dt", type=_number(float, 1e-7, 1.0), default=1e-3, help="MuJoCo timestep [s]")
+    pm.set_defaults(func=_export_mjcf)
     pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
     pl.add_argument("--json", action="store_true", help="machine-readable output")
     pl.set_defaults(func=_list)
