@@ -18,6 +18,9 @@ PAPER_SINUSOID = {"kind": "sinusoidal", "amplitude": [2.0, 3.0, 4.0], "omega": [
 class SinusoidalDisturbance:
     """f_i(t) = amplitude_i sin(omega_i t + phase_i) [N]."""
 
+    #: depends on time only (the compiled RK4 step takes it at the stage times)
+    time_only = True
+
     def __init__(self, amplitude, omega, phase=None, na: int = 3):
         self.amplitude = _vec(amplitude, na, "amplitude")
         self.omega = _vec(omega, na, "omega")

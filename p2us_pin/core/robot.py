@@ -224,6 +224,9 @@ class Robot:
             except UnreachableError:
                 self.q_home = self._assemble_home()
         self._limbs = None  # closed-form inverse kinematics, built on first use (see limbs.py)
+        #: dynamics backend: "interpreted" (Pinocchio from Python) or "compiled" (see set_backend)
+        self.backend = "interpreted"
+        self._fast = None
 
     # ---------------------------------------------------------------------------------------------
     def _assemble_home(self) -> np.ndarray:
@@ -326,8 +329,29 @@ class Robot:
         return float(sum(self.model.inertias[j].mass for j in range(1, self.model.njoints)))
 
     def copy_with_model(self, model: pin.Model) -> "Robot":
-        """A new Robot on another model with the same topology (e.g. with scaled inertias)."""
-        return Robot(self.desc, model)
+        """A new Robot on another model with the same topology (e.g. with scaled inertias), same backend."""
+        out = Robot(self.desc, model)
+        if self.backend == "compiled":
+            out.set_backend("compiled")
+        return out
+
+    def set_backend(self, backend: str) -> "Robot":
+        """Select the dynamics backend of :meth:`reduced_terms` and of :func:`~p2us_pin.core.simulate.simulate`'s
+        RK4 step: ``"interpreted"`` (Pinocchio algorithms called from Python) or ``"compiled"`` (the
+        closed-loop dynamics generated as C and compiled, :mod:`p2us_pin.core.compiled`; cached per
+        model). Where the compiled backend cannot serve this robot (no C compiler, unsupported
+        joints or constraints) it warns in one line and stays interpreted. Returns self."""
+        if backend not in ("interpreted", "compiled"):
+            raise ValueError(f"backend '{backend}': use 'interpreted' or 'compiled'")
+        self._fast = None
+        self.backend = "interpreted"
+        if backend == "compiled":
+            from .compiled import compiled_for
+
+            self._fast = compiled_for(self)
+            if self._fast is not None:
+                self.backend = "compiled"
+        return self
 
     def scaled(self, factors: np.ndarray | dict[str, float] | float) -> "Robot":
         """A copy whose body masses and inertias are multiplied by per-joint-body factors.
@@ -654,7 +678,10 @@ class Robot:
 
         With ``check``, raises :class:`SingularityError` when the dependent constraint block or
         the reduced mass matrix is ill-conditioned (condition number above ``singular_cond``).
+        With the compiled backend (:meth:`set_backend`) the same terms come from generated code.
         """
+        if self._fast is not None:
+            return self._fast.reduced_terms(q, v, check)
         m, d = self.model, self.data
         pin.computeJointJacobiansTimeVariation(m, d, q, v)
         Jc, dJc = self._jacobians_from_data(True, v)

@@ -190,6 +190,7 @@ def simulate(
     baumgarte: tuple[float, float] = (0.0, 0.0),
     progress: bool = False,
     label: str = "",
+    backend: str | None = None,
 ) -> SimulationLog:
     """Simulate ``robot`` (the plant) for ``duration`` seconds at step ``dt``.
 
@@ -199,6 +200,12 @@ def simulate(
     ``disturbance``: ``disturbance(t, qa, va) -> tau_a`` added to the actuator efforts (continuous in time).
     ``spring``: optional actuated-joint springs (part of the plant, counted in the energy).
     ``actuation``: an :class:`~p2us_pin.core.actuation.Actuation` (None: the command is the efforts).
+    ``backend``: ``"interpreted"`` or ``"compiled"`` (default: the plant's :attr:`Robot.backend`). The
+    compiled RK4 step (:mod:`p2us_pin.core.compiled`) integrates the same dynamics in the independent
+    coordinates with the loops closed by Newton at the end of every step; it takes efforts held
+    over the step and time-only disturbances (``time_only`` attribute). With a continuous actuation
+    model, a state-dependent disturbance or the semi-implicit integrator it warns in one line and
+    the interpreted step runs. Controllers get ``nominal.reduced_terms`` either way.
 
     Raises :class:`SimulationDiverged` (with ``.log`` up to the last good step) on NaN, loss of
     loop closure (residual above ``residual_tol``) or an actuated joint leaving its limits.
@@ -275,6 +282,36 @@ def simulate(
         return (accel(tt, qq, vv, fa=np.asarray(actuation.force(tt, qq, vv, xs, command), float)),
                 actuation.rate(tt, qq, vv, xs, command))
 
+    fast = None
+    want = backend or getattr(robot, "backend", "interpreted")
+    if want not in ("interpreted", "compiled"):
+        raise ValueError(f"backend '{want}': use 'interpreted' or 'compiled'")
+    if want == "compiled":
+        import warnings
+
+        why = None
+        if integrator != "rk4":
+            why = f"integrator '{integrator}'"
+        elif cont:
+            why = "a continuous actuation model"
+        elif disturbance is not None and not getattr(disturbance, "time_only", False):
+            why = "a disturbance that may depend on the state"
+        if why is None:
+            fast = robot._fast
+            if fast is None:
+                from .compiled import compiled_for
+
+                fast = compiled_for(robot)
+        else:
+            warnings.warn(f"compiled step not used for {why}: the interpreted RK4 step runs", RuntimeWarning,
+                          stacklevel=2)
+    FS = np.zeros((3, robot.na))
+    ivi = robot.idx_vi
+    need_qa = controller is not None or disturbance is not None or reference is not None
+    viol = 0.0
+    if fast is not None:
+        fast.cd.set_spring(None if spring is None else spring.k, None if spring is None else spring.rest)
+        fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
     lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
@@ -296,14 +333,29 @@ def simulate(
     try:
         for k in range(n + 1):
             t = T[k]
-            Q[k], V[k] = q, v
             last = k
-            qa, va = q[iq], v[ia]
+            if fast is not None and k:
+                # the compiled step wrote Q[k], V[k] and checked them: finite (res) and in range (viol)
+                qa, va = (q[iq], v[ia]) if need_qa else (None, None)
+                if not res == res:
+                    failure = diverged(t, "NaN in the state")
+                    break
+                if has_limits and viol > 0.0:
+                    qa = q[iq]
+                    j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
+                    failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
+                                          f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                    break
+            else:
+                Q[k], V[k] = q, v
+                qa, va = q[iq], v[ia]
             # ---- checks (a NaN or inf anywhere makes the sum non-finite)
-            if not np.isfinite(q.sum() + v.sum()):
+            if fast is not None and k:
+                pass
+            elif not np.isfinite(q.sum() + v.sum()):
                 failure = diverged(t, "NaN in the state")
                 break
-            if has_limits and ((qa < lo).any() or (qa > hi).any()):
+            elif has_limits and ((qa < lo).any() or (qa > hi).any()):
                 j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
                 failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
                                       f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
@@ -344,7 +396,19 @@ def simulate(
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                 break
             # ---- integrate one step
-            if integrator == "rk4":
+            if fast is not None:
+                RES[k] = res
+                if res > residual_tol:
+                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+                    break
+                # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
+                FS[:] = tau_a
+                if disturbance is not None:
+                    FS[0] += d1
+                    FS[1] += disturbance(t + 0.5 * h, qa, va)
+                    FS[2] += disturbance(t + h, qa, va)
+                q, v, res, viol = fast.step(q, v[ivi], FS, h, out=(Q[k + 1], V[k + 1]))
+            elif integrator == "rk4":
                 RES[k] = res
                 if res > residual_tol:
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
@@ -398,7 +462,7 @@ def simulate(
     log = SimulationLog(
         T[:end], Q[:end], V[:end], Q[:end][:, iq], V[:end][:, ia], TAU[:end], DIST[:end], RES[:end],
         x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,
-        meta={"integrator": integrator, "dt": dt, "control_dt": dt * ctrl_every, "steps": end - 1,
+        meta={"integrator": integrator, "backend": "compiled" if fast is not None else "interpreted", "dt": dt, "control_dt": dt * ctrl_every, "steps": end - 1,
               "completed": failure is None},
         xa=None if xa is None else XA[:end], command=None if xa is None else UC[:end],
     )

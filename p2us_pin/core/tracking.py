@@ -36,7 +36,7 @@ from .pipeline import RunSpec
 from .references import DRAWN_PER_SECOND
 from .results import Results, safe_label
 
-SIM_DEFAULTS = {"duration": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"}
+SIM_DEFAULTS = {"duration": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4", "backend": "interpreted"}
 
 
 class TrackingFileBase(ScenarioFile):
@@ -202,7 +202,8 @@ def plan(cfg, nominal, progress: bool = False):
 
 def sim_settings(cfg) -> dict:
     s = cfg.simulation
-    return {"duration": s.duration, "dt": s.dt, "control_dt": s.control_dt, "integrator": s.integrator}
+    return {"duration": s.duration, "dt": s.dt, "control_dt": s.control_dt, "integrator": s.integrator,
+            "backend": getattr(s, "backend", "interpreted")}
 
 
 def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: str, progress: bool = False):
@@ -217,10 +218,15 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
     if hasattr(ctrl, "reset"):
         ctrl.reset()
     kw = {"residual_tol": s["residual_tol"]} if "residual_tol" in s else {}
+    if s["backend"] == "compiled":  # plant and controller model (each keeps its inertias)
+        for rb in {id(r): r for r in (plant, nominal) if r is not None}.values():
+            if rb.backend != "compiled":
+                rb.set_backend("compiled")
     try:
         log = simulate(plant, ctrl, float(s["duration"]), float(s["dt"]), q0, v0,
                        control_dt=float(s["control_dt"]), nominal=nominal, reference=ref_fn,
-                       disturbance=dist, integrator=s["integrator"], progress=progress, label=str(label), **kw)
+                       disturbance=dist, integrator=s["integrator"], progress=progress, label=str(label),
+                       backend=s["backend"], **kw)
         failure = None
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)

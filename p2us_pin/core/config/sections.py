@@ -114,6 +114,8 @@ class SimulationSection(TimingSection):
     """``[simulation]``: plant step, controller period (zero-order hold) and integrator."""
 
     integrator: Literal["rk4", "semi_implicit"] = "rk4"
+    #: dynamics backend of plant and controller model: "compiled" = generated C (p2us_pin.core.compiled)
+    backend: Literal["interpreted", "compiled"] = "interpreted"
 
 
 class StudySection(Strict):

@@ -1,0 +1,665 @@
+"""Compiled closed-loop dynamics: reduced terms and the simulation step as generated C code.
+
+The Robot's tree and ball loops are written as CasADi SX expressions (:mod:`p2us_pin.core.symbolic`),
+generated as C (CasADi code generation) and compiled with the system C compiler into a shared
+library, cached per model in ``$P2US_PIN_CACHE`` (default ``~/.cache/p2us_pin/compiled``) under a
+hash of everything the code depends on (joint types, axes and placements, gravity, loop ends,
+independent and actuated coordinates, task frame, iteration counts, versions). Body inertias are
+inputs of the compiled functions, not constants, so a plant and its nominal model (other masses)
+share one library. Without a C compiler (or on an unsupported model) :func:`compiled_for` warns
+in one line and returns None: the interpreted path is used.
+
+Two functions are compiled:
+
+``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J_f, dJ_f)``
+    the reduced terms of :meth:`Robot.reduced_terms` (``J_f``, ``dJ_f``: the task frame's 6 x nv
+    Jacobian, ``LOCAL_WORLD_ALIGNED``, and its time variation), equal to the interpreted ones to
+    round-off (tests: 1e-12).
+
+``step(q, u, F, k, rest, h, p) -> (q+, v+, residual)``
+    one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``): at every
+    stage the dependent coordinates are put back on the loop manifold by ``stage_newton`` Newton
+    iterations on the loop residual (independent coordinates fixed, started from
+    ``q_k (+) c h v``), the end point by ``final_newton`` iterations, and ``v+ = S(q+) u+``: the loops
+    are closed to round-off at every stage and the velocity is exactly in ker J_c. ``F`` (na x 3):
+    actuator efforts at t, t + h/2 and t + h (held efforts plus a time-only disturbance);
+    ``k``, ``rest``: linear springs on the actuated joints (zero k: none); ``residual``: the largest
+    loop residual [m] of ``q+``.
+
+The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
+step), integrated in other coordinates: both are 4th order, their trajectories agree to the
+integration error (tests: 1e-9 over 0.2 s).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import SingularityError
+from .terms import ReducedTerms
+
+#: bump when the generated code changes (part of the cache key)
+CODE_VERSION = "2"
+_REGISTRY: dict[str, "CompiledDynamics"] = {}
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled libraries: ``$P2US_PIN_CACHE`` or ``~/.cache/p2us_pin/compiled``."""
+    env = os.environ.get("P2US_PIN_CACHE")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "p2us_pin"
+    return base / "compiled"
+
+
+def find_compiler() -> str | None:
+    """The C compiler: ``$CC`` if set (empty: none), else gcc, cc or clang on the PATH."""
+    if "CC" in os.environ:
+        cc = os.environ["CC"].strip()
+        return shutil.which(cc) if cc else None
+    for c in ("gcc", "cc", "clang"):
+        p = shutil.which(c)
+        if p:
+            return p
+    return None
+
+
+def unsupported_reason(robot) -> str | None:
+    """Why the compiled backend cannot run ``robot`` (None: it can)."""
+    from .symbolic import SUPPORTED, joint_kind
+
+    m = robot.model
+    for j in range(1, m.njoints):
+        kind, _ = joint_kind(m.joints[j])
+        if kind not in SUPPORTED:
+            return f"joint '{m.names[j]}' is a {kind}"
+    if any(lp.type != "ball" for lp in robot.loops):
+        return "weld loops"
+    if robot.constraints:
+        return f"{robot.constraints[0].kind} constraints"
+    if robot.nc == 0:
+        return "no loop closure (use the interpreted tree dynamics)"
+    for i in robot.idx_vi:
+        j = _joint_of_v(m, int(i))
+        if m.joints[j].nq != 1 or joint_kind(m.joints[j])[0] == "free":
+            return f"independent joint '{m.names[j]}' is not a 1-DOF revolute or prismatic joint"
+    if len(robot.idx_vd) != robot.nc:
+        return "redundant loop rows (the dependent block is not square)"
+    return None
+
+
+def _massless(model, j: int) -> bool:
+    Y = model.inertias[j]
+    return Y.mass == 0.0 and not np.any(Y.inertia != 0.0)
+
+
+def _joint_of_v(model, iv: int) -> int:
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.idx_v <= iv < jm.idx_v + jm.nv:
+            return j
+    raise IndexError(iv)
+
+
+def model_key(robot, stage_newton: int, final_newton: int) -> str:
+    """Hash of everything the generated code depends on (not the inertias)."""
+    import casadi
+
+    from .symbolic import joint_kind
+
+    m = robot.model
+    h = hashlib.sha256()
+    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|{stage_newton}|{final_newton}".encode())
+    h.update(np.asarray(m.gravity.linear, float).tobytes())
+    h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
+    for j in range(1, m.njoints):
+        kind, ax = joint_kind(m.joints[j])
+        jm = m.joints[j]
+        h.update(f"{kind}|{m.parents[j]}|{jm.idx_q}|{jm.idx_v}".encode())
+        h.update(np.asarray(m.jointPlacements[j].homogeneous, float).tobytes())
+        if ax is not None:
+            h.update(np.asarray(ax, float).tobytes())
+    for e1, e2 in robot.loop_ends:
+        h.update(f"{e1.joint}|{e2.joint}".encode())
+        h.update(e1.placement.translation.tobytes() + e2.placement.translation.tobytes())
+    for arr in (robot.idx_vi, robot.idx_va, robot.idx_qa):
+        h.update(np.asarray(arr, np.int64).tobytes())
+    h.update(f"task|{robot.task_joint}".encode() + robot.task_placement.homogeneous.tobytes())
+    return h.hexdigest()[:20]
+
+
+class CompiledDynamics:
+    """The compiled functions of one model tree (see the module docstring). Use :func:`compiled_for`."""
+
+    def __init__(self, robot, stage_newton: int = 0, final_newton: int = 1, folder: Path | None = None,
+                 compiler: str | None = None):
+        import casadi as ca
+
+        self.stage_newton, self.final_newton = int(stage_newton), int(final_newton)
+        self.key = model_key(robot, self.stage_newton, self.final_newton)
+        self.folder = Path(folder) if folder is not None else cache_dir() / self.key
+        self.nq, self.nv, self.ni, self.na = robot.nq, robot.nv, robot.ni, robot.na
+        self.idx_vi, self.idx_vd = robot.idx_vi.copy(), robot.idx_vd.copy()
+        self.idx_qa, self.idx_va = robot.idx_qa.copy(), robot.idx_va.copy()
+        lib = self.folder / "lib.so"
+        self.compile_s = 0.0
+        self.cache_hit = lib.exists()
+        if not self.cache_hit:
+            import time
+
+            t0 = time.perf_counter()
+            self._build(robot, compiler or find_compiler())
+            self.compile_s = time.perf_counter() - t0
+        self._terms = ca.external("terms", str(lib))
+        self._step = ca.external("step", str(lib))
+        self._bind()
+
+    # ---------------------------------------------------------------- generation
+    def _build(self, robot, cc: str | None) -> None:
+        import casadi as ca
+
+        if cc is None:
+            raise RuntimeError("no C compiler")
+        f_terms, f_step = build_functions(robot, self.stage_newton, self.final_newton)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=self.folder) as tmp:
+            cg = ca.CodeGenerator("gen.c", {"with_header": False})
+            cg.add(f_terms)
+            cg.add(f_step)
+            cg.generate(tmp + os.sep)
+            out = Path(tmp) / "lib.so"
+            cmd = [cc, "-O1", "-shared", "-fPIC", "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise RuntimeError(f"{Path(cc).name} failed: {r.stderr.strip().splitlines()[-1:]}")
+            os.replace(out, self.folder / "lib.so")  # atomic: a concurrent build keeps one copy
+
+    # ---------------------------------------------------------------- fast calls
+    def _bind(self) -> None:
+        """Preallocated argument/result arrays bound to the functions' buffers (~0.5 us per call)."""
+        nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
+        self._tq, self._tv = np.zeros(nq), np.zeros(nv)
+        self._tp = np.zeros(self._terms.size1_in(2))
+        self._tout = [np.zeros(self._terms.size_out(i)[::-1]) for i in range(self._terms.n_out())]
+        buf, self._tcall = self._terms.buffer()
+        for i, a in enumerate((self._tq, self._tv, self._tp)):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._tout):
+            buf.set_res(i, memoryview(a))
+        self._tbuf = buf
+        self._sq, self._su = np.zeros(nq), np.zeros(ni)
+        self._sF = np.zeros((3, na))  # column-major (na x 3) = row-major (3, na)
+        self._sk, self._srest, self._sh = np.zeros(na), np.zeros(na), np.zeros(1)
+        self._sp = np.zeros(self._step.size1_in(6))
+        self._slo, self._shi = np.full(na, -np.inf), np.full(na, np.inf)
+        self._sqn, self._svn, self._sres, self._sviol = np.zeros(nq), np.zeros(nv), np.zeros(1), np.zeros(1)
+        buf, self._scall = self._step.buffer()
+        for i, a in enumerate((self._sq, self._su, self._sF, self._sk, self._srest, self._sh, self._sp,
+                               self._slo, self._shi)):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((self._sqn, self._svn, self._sres, self._sviol)):
+            buf.set_res(i, memoryview(a))
+        self._sbuf = buf
+        self.owner = None  # the BoundDynamics whose inertias are loaded
+
+    def set_params(self, params: np.ndarray) -> None:
+        self._tp[:] = params
+        self._sp[:] = params
+
+    def terms_arrays(self, q, v):
+        """(M_r, C_r, G_r, S, Sdot, J_f, dJ_f) as fresh numpy arrays."""
+        self._tq[:] = q
+        self._tv[:] = v
+        self._tcall()
+        o = self._tout
+        # CasADi is column-major: the (c, r)-shaped buffers hold the transposes
+        return (o[0].T.copy(), o[1].T.copy(), o[2].reshape(-1).copy(), o[3].T.copy(), o[4].T.copy(),
+                o[5].T.copy(), o[6].T.copy())
+
+    def set_spring(self, k=None, rest=None) -> None:
+        """Linear springs on the actuated joints for :meth:`step` (None: none)."""
+        self._sk[:] = 0.0 if k is None else k
+        self._srest[:] = 0.0 if rest is None else rest
+
+    def set_limits(self, lo=None, hi=None) -> None:
+        """Actuated-joint bounds reported by :meth:`step` (None: unbounded)."""
+        self._slo[:] = -np.inf if lo is None else lo
+        self._shi[:] = np.inf if hi is None else hi
+
+    def step(self, q, u, F, h, out=None):
+        """One RK4 step from (q, u) with stage efforts F (3, na): (q+, v+, residual, limit violation).
+
+        ``residual``: the largest loop residual of q+ [m], NaN if q+ or v+ is not finite; ``limit
+        violation`` > 0 when an actuated joint is outside the bounds of :meth:`set_limits`. ``out``:
+        (q+, v+) arrays to write into (else internal buffers, overwritten by the next call)."""
+        self._sq[:] = q
+        self._su[:] = u
+        self._sF[:] = F
+        self._sh[0] = h
+        self._scall()
+        if out is not None:  # (rebinding the result buffers costs more than these two copies)
+            out[0][:] = self._sqn
+            out[1][:] = self._svn
+            return out[0], out[1], float(self._sres[0]), float(self._sviol[0])
+        return self._sqn, self._svn, float(self._sres[0]), float(self._sviol[0])
+
+
+def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
+    """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring)."""
+    import casadi as ca
+
+    from .symbolic import TreeSX, cross, motion_cross
+
+    T = TreeSX(robot)
+    m = robot.model
+    nq, nv, ni, na = robot.nq, robot.nv, robot.ni, robot.na
+    vi, vd = [int(i) for i in robot.idx_vi], [int(i) for i in robot.idx_vd]
+    qi = [m.joints[_joint_of_v(m, i)].idx_q for i in vi]
+    va = [int(i) for i in robot.idx_va]
+    qa = [int(i) for i in robot.idx_qa]
+    a0 = np.concatenate([-T.gravity, np.zeros(3)]).reshape(6, 1)
+    ends = robot.loop_ends
+
+    def loops(R, t, Jc):
+        """(residual p2 - p1, constraint Jacobian, closing points) of every ball loop."""
+        rows, Js, pts = [], [], []
+        for e1, e2 in ends:
+            p1 = T.point(R, t, e1.joint, e1.placement.translation)
+            p2 = T.point(R, t, e2.joint, e2.placement.translation)
+            rows.append(p2 - p1)
+            Js.append(T.point_jacobian(Jc, e2.joint, p2) - T.point_jacobian(Jc, e1.joint, p1))
+            pts.append((p1, p2))
+        return ca.vertcat(*rows), ca.vertcat(*Js), pts
+
+    def null_space(Jcon, extra=None, fac=None):
+        """(S (nv x ni), -Jd^-1 extra, the factor of Jd) from one solve."""
+        fac = fac or BlockFactor(Jcon[:, vd])
+        Ji = Jcon[:, vi]
+        rhs = Ji if extra is None else ca.horzcat(Ji, extra)
+        X = fac.solve(rhs)
+        S = ca.SX(nv, ni)
+        S[vi, :] = ca.SX.eye(ni)
+        S[vd, :] = -X[:, :ni]
+        return S, (None if extra is None else -X[:, ni:]), fac
+
+    def point_bias(ov, oa, j, p):
+        """Classical acceleration of world point p on body j for the body acceleration oa (at origin)."""
+        w = ov[j][3:]
+        pdot = ov[j][:3] + cross(w, p)
+        return oa[j][:3] + cross(oa[j][3:], p) + cross(w, pdot)
+
+    def force_cross(v, F):
+        """v x* F for spatial motion v and force columns F (6 x k)."""
+        l, w = v[:3], v[3:]
+        cols = []
+        for c in range(F.shape[1]):
+            f, n = F[:3, c], F[3:, c]
+            cols.append(ca.vertcat(cross(w, f), cross(w, n) + cross(l, f)))
+        return ca.horzcat(*cols)
+
+    p = ca.SX.sym("p", T.n_params)
+    # bodies without mass and inertia in the model (a universal joint's cross) stay so under any
+    # scaling of the inertias: they are left out of the sums (part of the cache key)
+    bodies = [j for j in range(1, T.nj) if not _massless(m, j)]
+
+    # ---------------------------------------------------------------- reduced terms
+    q = ca.SX.sym("q", nq)
+    v = ca.SX.sym("v", nv)
+    R, t, Jc = T.kinematics(q)
+    Yw = T._world_inertias(p, R, t)
+    ov = T.velocities(Jc, v)
+    dJcols = [None] + [motion_cross(ov[j], Jc[j]) for j in range(1, T.nj)]
+    r, Jcon, pts = loops(R, t, Jc)
+    # dJ_c: per closing point, columns dJlin + dJang x p + Jang x pdot
+    dJrows = []
+    for (e1, e2), (p1, p2) in zip(ends, pts):
+        blk = ca.SX.zeros(3, nv)
+        for sgn, e, pp in ((-1.0, e1, p1), (1.0, e2, p2)):
+            w = ov[e.joint][3:]
+            pdot = ov[e.joint][:3] + cross(w, pp)
+            for kj in T.supports(e.joint):
+                jm = m.joints[kj]
+                for c in range(jm.nv):
+                    d, col = dJcols[kj][:, c], Jc[kj][:, c]
+                    blk[:, jm.idx_v + c] += sgn * (d[:3] + cross(d[3:], pp) + cross(col[3:], pdot))
+        dJrows.append(blk)
+    dJcon = ca.vertcat(*dJrows)
+    S, _, fac = null_space(Jcon)
+    Sd = ca.SX(nv, ni)
+    Sd[vd, :] = -fac.solve(ca.mtimes(dJcon, S))
+    JS = T.propagate(Jc, S)
+    JSd = T.propagate(Jc, Sd)
+    dJS = T.propagate(dJcols, S)
+    Mr = ca.SX.zeros(ni, ni)
+    Cr = ca.SX.zeros(ni, ni)
+    Gr = ca.SX.zeros(ni, 1)
+    for j in bodies:
+        Y = Yw[j]
+        YJS = T.inertia_apply(Y, JS[j])
+        Mr += ca.mtimes(JS[j].T, YJS)
+        Gr += ca.mtimes(JS[j].T, T.inertia_apply(Y, ca.SX(a0)))
+        hj = T.inertia_apply(Y, ov[j])
+        # S^T M Sdot + S^T C S per body, C = sum J^T (Y dJ + B J) (Pinocchio's computeCoriolisMatrix),
+        # B J = 1/2 (ov x* (Y J) - Y (ov x J)) + F(h / 2) J, F(f) = [[0, -[f]x], [-[f]x, -[n]x]]:
+        # JS^T [Y (JSd + dJS - 1/2 ov x JS) + 1/2 ov x* (Y JS) + F(h / 2) JS]
+        X = JSd[j] + dJS[j] - 0.5 * motion_cross(ov[j], JS[j])
+        fl, fa = 0.5 * hj[:3], 0.5 * hj[3:]
+        cols = []
+        for c in range(ni):
+            l_, w_ = JS[j][:3, c], JS[j][3:, c]
+            cols.append(ca.vertcat(-cross(fl, w_), -cross(fl, l_) - cross(fa, w_)))
+        Cr += ca.mtimes(JS[j].T, T.inertia_apply(Y, X) + 0.5 * force_cross(ov[j], YJS) + ca.horzcat(*cols))
+    # task frame (LOCAL_WORLD_ALIGNED) Jacobian and its time variation
+    tj, tl = robot.task_joint, robot.task_placement.translation
+    pf = T.point(R, t, tj, tl)
+    wf = ov[tj][3:]
+    pfd = ov[tj][:3] + cross(wf, pf)
+    Jf = ca.SX.zeros(6, nv)
+    dJf = ca.SX.zeros(6, nv)
+    for kj in T.supports(tj):
+        jm = m.joints[kj]
+        for c in range(jm.nv):
+            col, d = Jc[kj][:, c], dJcols[kj][:, c]
+            Jf[:3, jm.idx_v + c] = col[:3] + cross(col[3:], pf)
+            Jf[3:, jm.idx_v + c] = col[3:]
+            dJf[:3, jm.idx_v + c] = d[:3] + cross(d[3:], pf) + cross(col[3:], pfd)
+            dJf[3:, jm.idx_v + c] = d[3:]
+    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x) for x in (Mr, Cr, Gr, S, Sd, Jf, dJf)],
+                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "Jf", "dJf"], {"cse": True})
+
+    # ---------------------------------------------------------------- RK4 step
+    qs = ca.SX.sym("q", nq)
+    us = ca.SX.sym("u", ni)
+    fs = ca.SX.sym("f", na)
+    R, t, Jc = T.kinematics(qs)
+    Yw = T._world_inertias(p, R, t)
+    _, Jcon, pts = loops(R, t, Jc)
+    fac = BlockFactor(Jcon[:, vd])
+    Sx, _, _ = null_space(Jcon, fac=fac)
+    vs = ca.mtimes(Sx, us)
+    ov = T.velocities(Jc, vs)
+    # velocity-product accelerations of the bodies (zero joint acceleration, no gravity)
+    ob = [ca.SX(6, 1)] + [None] * (T.nj - 1)
+    for j in range(1, T.nj):
+        jm = m.joints[j]
+        ob[j] = ob[m.parents[j]] + ca.mtimes(motion_cross(ov[j], Jc[j]), vs[jm.idx_v: jm.idx_v + jm.nv])
+    # loop drift: classical acceleration of p2 - p1; acc0 = the dependent acceleration that cancels it
+    gam = ca.vertcat(*[point_bias(ov, ob, e2.joint, p2) - point_bias(ov, ob, e1.joint, p1)
+                       for (e1, e2), (p1, p2) in zip(ends, pts)])
+    acc0 = ca.SX(nv, 1)
+    acc0[vd] = -fac.solve(gam)
+    JS = T.propagate(Jc, Sx)
+    A0 = T.propagate(Jc, acc0)
+    Mr = ca.SX(ni, ni)
+    rhs = ca.SX(ni, 1)
+    for k in range(na):
+        rhs += Sx[va[k], :].T * fs[k]
+    for j in bodies:
+        Y = Yw[j]
+        Mr += ca.mtimes(JS[j].T, T.inertia_apply(Y, JS[j]))
+        oa = ob[j] + A0[j] + ca.SX(a0)
+        fj = T.inertia_apply(Y, oa) + force_cross(ov[j], T.inertia_apply(Y, ov[j]))
+        rhs -= ca.mtimes(JS[j].T, fj)
+    udot = ca.solve(Mr, rhs)
+    opts = {"cse": True}
+    # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
+    f_dyn = ca.Function("dyn", [qs, us, fs, p], [udot, ca.densify(vs), ca.densify(acc0), ca.densify(Sx)], opts)
+
+    qn = ca.SX.sym("q", nq)
+    qa_t = ca.SX.sym("qi", ni)
+    uf = ca.SX.sym("u", ni)
+    qq = ca.SX(qn)
+    for k, iq in enumerate(qi):
+        qq[iq] = qa_t[k]
+    # end point: Newton on the loop residual with the independent coordinates fixed; v = S u at the
+    # predictor (it is O(h^3) from the manifold: S differs from S(q+) by round-off after Newton)
+    for it in range(final_newton):
+        R, t, Jc = T.kinematics(qq)
+        rr, Jcon, _ = loops(R, t, Jc)
+        fac = BlockFactor(Jcon[:, vd])
+        if it == 0:
+            Sf, _, _ = null_space(Jcon, fac=fac)
+        dv = ca.SX(nv, 1)
+        dv[vd] = -fac.solve(rr)
+        qq = T.integrate(qq, dv)
+    R, t, _ = T.kinematics(qq)
+    res = ca.vertcat(*[T.point(R, t, e2.joint, e2.placement.translation) - T.point(R, t, e1.joint, e1.placement.translation)
+                       for e1, e2 in ends])
+    vf = ca.mtimes(Sf, uf)
+    # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
+    guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))
+    f_final = ca.Function("newton_f", [qn, qa_t, uf], [ca.densify(qq), ca.densify(vf), guard], opts)
+    dq = ca.SX.sym("dv", nv)
+    f_int = ca.Function("integ", [qn, dq], [T.integrate(qn, dq)], opts)
+
+    # MX composition: each SX function appears once in the generated code. RK4 on (q_i, u); the
+    # stage configurations are the second-order expansion of the loop manifold about q_k,
+    # q_k (+) (S_k dq_i + 1/2 a_c,k (c h)^2), O(h^3) from it (a_c,k: the acceleration of the loops at
+    # u' = 0 for the velocity u_k, quadratic in it)
+    Q = ca.MX.sym("q", nq)
+    U = ca.MX.sym("u", ni)
+    F = ca.MX.sym("F", na, 3)
+    K = ca.MX.sym("k", na)
+    REST = ca.MX.sym("rest", na)
+    H = ca.MX.sym("h")
+    P = ca.MX.sym("p", T.n_params)
+    LO = ca.MX.sym("lo", na)
+    HI = ca.MX.sym("hi", na)
+    QA0 = ca.vertcat(*[Q[i] for i in qi])
+    qa_of = {iq: k for k, iq in enumerate(qi)}
+    aq = [qa_of.get(i) for i in qa]  # actuated q in the independent vector (None: not independent)
+
+    def efforts(col, QA, Qfull):
+        act = ca.vertcat(*[QA[aq[k]] if aq[k] is not None else Qfull[qa[k]] for k in range(na)])
+        return F[:, col] - K * (act - REST)
+
+    ud1, v1, ac1, S1 = f_dyn(Q, U, efforts(0, QA0, Q), P)
+    QA2 = QA0 + 0.5 * H * U
+    U2 = U + 0.5 * H * ud1
+    Q2 = f_int(Q, 0.5 * H * v1 + 0.125 * H * H * ac1)
+    ud2, v2, _, _ = f_dyn(Q2, U2, efforts(1, QA2, Q2), P)
+    QA3 = QA0 + 0.5 * H * U2
+    U3 = U + 0.5 * H * ud2
+    Q3 = f_int(Q, ca.mtimes(S1, 0.5 * H * U2) + 0.125 * H * H * ac1)
+    ud3, v3, _, _ = f_dyn(Q3, U3, efforts(1, QA3, Q3), P)
+    QA4 = QA0 + H * U3
+    U4 = U + H * ud3
+    Q4 = f_int(Q, ca.mtimes(S1, H * U3) + 0.5 * H * H * ac1)
+    ud4, v4, _, _ = f_dyn(Q4, U4, efforts(2, QA4, Q4), P)
+    DQA = H / 6 * (U + 2 * U2 + 2 * U3 + U4)
+    Un = U + H / 6 * (ud1 + 2 * ud2 + 2 * ud3 + ud4)
+    Qn, Vn, RES = f_final(f_int(Q, ca.mtimes(S1, DQA) + 0.5 * H * H * ac1), QA0 + DQA, Un)
+    QAn = ca.vertcat(*[Qn[i] for i in qa])
+    VIOL = ca.mmax(ca.fmax(LO - QAn, QAn - HI))  # > 0: an actuated joint outside [lo, hi]
+    f_step = ca.Function("step", [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, RES, VIOL],
+                         ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"],
+                         ["q_next", "v_next", "residual", "limit_violation"])
+    return f_terms, f_step
+
+
+class BlockFactor:
+    """Factorisation of the dependent block A of the loop Jacobian (3 rows per loop), by its structure,
+    reused for every right-hand side (:meth:`solve` gives A^-1 B).
+
+    A column is *private* to a loop when it is structurally non-zero in that loop's rows only (the
+    joints of one limb), else *shared* (a floating platform's). Per loop with two private columns
+    ``D`` (a universal joint), the normal ``n = d1 x d2`` of their span gives one equation in the
+    shared unknowns, ``n^T P x_s = n^T b``, and ``x_r = (D^T D)^-1 D^T (b - P x_s)``; with three,
+    ``x_r = D^-1 (b - P x_s)``; with none, the three rows are equations of x_s. The small dense system
+    of the shared unknowns is inverted once (CasADi, QR). Any other structure: dense ``ca.solve``."""
+
+    def __init__(self, A):
+        import casadi as ca
+
+        from .symbolic import cross
+
+        self.A = A
+        self.dense = True
+        n = A.shape[0]
+        if n % 3 or A.shape[1] != n:
+            return
+        nl = n // 3
+        sp = A.sparsity()
+        private = {l: [] for l in range(nl)}
+        shared = []
+        for c in range(n):
+            loops = {r // 3 for r in sp.row()[sp.colind()[c]: sp.colind()[c + 1]]}
+            if len(loops) == 1:
+                private[loops.pop()].append(c)
+            else:
+                shared.append(c)
+        if any(len(private[l]) not in (0, 2, 3) for l in range(nl)):
+            return
+        eqs, self.blocks = [], []
+        for l in range(nl):
+            R = list(range(3 * l, 3 * l + 3))
+            K = private[l]
+            P = A[R, shared] if shared else None
+            if len(K) == 0:
+                eqs.append(P)
+                self.blocks.append((R, K, None, None, P))
+            elif len(K) == 2:
+                D = A[R, K]
+                nrm = cross(D[:, 0], D[:, 1])
+                if shared:
+                    eqs.append(ca.mtimes(nrm.T, P))
+                G = ca.mtimes(D.T, D)
+                det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+                Gi = ca.vertcat(ca.horzcat(G[1, 1], -G[0, 1]), ca.horzcat(-G[1, 0], G[0, 0])) / det
+                self.blocks.append((R, K, nrm, ca.mtimes(Gi, D.T), P))
+            else:
+                self.blocks.append((R, K, None, ca.inv(A[R, K]), P))
+        self.shared = shared
+        if shared:
+            Ash = ca.vertcat(*eqs)
+            if Ash.shape[0] != len(shared):
+                return
+            self.Ainv = ca.inv(ca.densify(Ash))
+        self.dense = False
+
+    def solve(self, B):
+        import casadi as ca
+
+        if self.dense:
+            return ca.solve(self.A, B)
+        n = self.A.shape[0]
+        X = ca.SX(n, B.shape[1])
+        xs = None
+        if self.shared:
+            rhs = []
+            for R, K, nrm, Dp, P in self.blocks:
+                if not K:
+                    rhs.append(B[R, :])
+                elif nrm is not None:
+                    rhs.append(ca.mtimes(nrm.T, B[R, :]))
+            xs = ca.mtimes(self.Ainv, ca.vertcat(*rhs))
+            X[self.shared, :] = xs
+        for R, K, nrm, Dp, P in self.blocks:
+            if K:
+                r = B[R, :] if xs is None else B[R, :] - ca.mtimes(P, xs)
+                X[K, :] = ca.mtimes(Dp, r)
+        return X
+
+
+def compiled_for(robot, stage_newton: int = 0, final_newton: int = 1, quiet: bool = False):
+    """The :class:`CompiledDynamics` of ``robot`` (built or loaded from the cache), bound to its
+    inertias; None, with a one-line warning, when the model is unsupported or no compiler works."""
+    why = unsupported_reason(robot)
+    if why is not None:
+        if not quiet:
+            warnings.warn(f"compiled backend unavailable for '{robot.name}' ({why}): using the interpreted dynamics",
+                          RuntimeWarning, stacklevel=2)
+        return None
+    key = model_key(robot, stage_newton, final_newton)
+    cd = _REGISTRY.get(key)
+    if cd is None:
+        lib = cache_dir() / key / "lib.so"
+        cc = find_compiler()
+        if cc is None and not lib.exists():
+            if not quiet:
+                warnings.warn("compiled backend unavailable (no C compiler found: install gcc or set CC): using the "
+                              "interpreted dynamics", RuntimeWarning, stacklevel=2)
+            return None
+        try:
+            cd = CompiledDynamics(robot, stage_newton, final_newton, compiler=cc)
+        except (RuntimeError, OSError) as exc:
+            if not quiet:
+                warnings.warn(f"compiled backend unavailable ({' '.join(str(exc).split())}): using the interpreted "
+                              "dynamics", RuntimeWarning, stacklevel=2)
+            return None
+        _REGISTRY[key] = cd
+    return BoundDynamics(cd, robot)
+
+
+class BoundDynamics:
+    """A :class:`CompiledDynamics` with one Robot's inertias: ``reduced_terms`` and ``step``."""
+
+    def __init__(self, cd: CompiledDynamics, robot):
+        self.cd = cd
+        self.robot = robot
+        self.params = _params_of(robot.model)
+        self._pose = robot.task_type != "position"
+
+    def _use(self):
+        if self.cd.owner is not self:
+            self.cd.set_params(self.params)
+            self.cd.owner = self
+
+    def reduced_terms(self, q, v, check: bool = True) -> ReducedTerms:
+        self._use()
+        Mr, Cr, Gr, S, Sd, Jf, dJf = self.cd.terms_arrays(q, v)
+        r = self.robot
+        if check:
+            if not np.isfinite(S.sum()) or np.abs(S).max() > r.singular_cond:
+                raise SingularityError("singular configuration: the loop-closure Jacobian (dependent block) "
+                                       "loses rank (compiled backend: |S| above the singularity bound)")
+            ev = np.linalg.eigvalsh(Mr)
+            c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
+            if not c < r.singular_cond:
+                raise SingularityError(f"singular configuration: the reduced mass matrix is ill-conditioned "
+                                       f"(condition number {c:.3g})")
+        Br = None if r.actuated_are_independent else S.T @ r.B
+        if not self._pose:
+            return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3], B=Br)
+        d = r.data
+        pin.forwardKinematics(r.model, d, q)
+        rpy = pin.rpy.matrixToRpy((d.oMi[r.task_joint] * r.task_placement).rotation)
+        E = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL_WORLD_ALIGNED)
+        Ei = np.linalg.inv(E)
+        Jw = Jf[3:] @ S
+        rpyd = Ei @ (Jw @ v[r.idx_vi])
+        Ed = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpyd, pin.LOCAL_WORLD_ALIGNED)
+        Jt = np.vstack([Jf[:3] @ S, Ei @ Jw])
+        Jwd = dJf[3:] @ S + Jf[3:] @ Sd
+        Jtd = np.vstack([dJf[:3] @ S + Jf[:3] @ Sd, Ei @ (Jwd - Ed @ Ei @ Jw)])
+        return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd, B=Br)
+
+    def step(self, q, u, F, h, out=None):
+        """:meth:`CompiledDynamics.step` with this robot's inertias (springs and limits: set on ``cd``)."""
+        self._use()
+        return self.cd.step(q, u, F, h, out)
+
+
+def _params_of(model) -> np.ndarray:
+    out = np.empty(10 * (model.njoints - 1))
+    for j in range(1, model.njoints):
+        Y = model.inertias[j]
+        I = Y.inertia
+        out[10 * (j - 1): 10 * j] = [Y.mass, *Y.lever, I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]]
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover - manual build: python -m p2us_pin.core.compiled ROBOT
+    from .loading import load_robot
+
+    rb = load_robot(sys.argv[1])
+    b = compiled_for(rb)
+    print(b.cd.folder, "compile_s", round(b.cd.compile_s, 2), "cache_hit", b.cd.cache_hit)
