@@ -1,0 +1,146 @@
+"""The compiled backend (p2us_pin.core.compiled): generated C for the closed-loop dynamics.
+
+Checked against independent references: the reduced terms against the interpreted Pinocchio path
+(to 1e-12, also for a copy with other inertias served by the same library), the compiled RK4 step
+against the interpreted integrator (same ODE, other coordinates: agreement to the integration
+error), the conservative accuracy bounds of tests/test_simulate.py on the compiled path (loop
+residual <= 1e-9 m recomputed by Pinocchio, energy drift <= 1e-6), a controlled scenario run, and
+the one-line fallback warnings. The first run compiles the p2us library (~20-60 s on this machine;
+cached in $P2US_PIN_CACHE or ~/.cache/p2us_pin afterwards: ~0.1 s).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import p2us_pin as pp
+from p2us_pin.core import compiled as C
+from p2us_pin.core.tracking import build_scenario, run_comparison
+
+from test_simulate import CASES, _check_conservative, _setup  # noqa: E402  (the conservative set-up)
+
+
+def _states(robot, n, seed):
+    """n seeded loop-consistent states around the robot's mid-workspace pose of CASES."""
+    x0 = CASES[robot.name][0]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        q = robot.assemble(robot.inverse_kinematics(x0 + rng.uniform(-1, 1, robot.nx) * 0.02))
+        out.append((q, robot.velocity_from_independent(q, 0.3 * rng.normal(size=robot.ni))))
+    return out
+
+
+def _compare_terms(fast, ref, states):
+    for q, v in states:
+        a, b = fast.reduced_terms(q, v), ref.reduced_terms(q, v)
+        for name in ("M", "C", "G", "S", "Sdot", "J", "Jdot", "B"):
+            x, y = getattr(a, name), getattr(b, name)
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, np.abs(y).max()), err_msg=name)
+
+
+@pytest.fixture(scope="module")
+def p2us_fast():
+    robot = pp.load_robot("p2us").set_backend("compiled")
+    assert robot.backend == "compiled", "the compiled backend did not build (is gcc installed?)"
+    return robot
+
+
+def test_reduced_terms_match_pinocchio(p2us_fast):
+    ref = pp.load_robot("p2us")
+    _compare_terms(p2us_fast, ref, _states(ref, 6, seed=4))
+    # a copy with other inertias (a plant with 30 % uncertainty) uses the same library, its own inertias
+    f = np.random.default_rng(7).uniform(0.7, 1.3, ref.model.njoints - 1)
+    fast2, ref2 = p2us_fast.scaled(f), ref.scaled(f)
+    assert fast2.backend == "compiled" and fast2._fast.cd is p2us_fast._fast.cd
+    _compare_terms(fast2, ref2, _states(ref, 3, seed=5))
+    _compare_terms(p2us_fast, ref, _states(ref, 1, seed=4))  # and the first one still has its own
+
+
+def test_compiled_step_follows_the_interpreted_integrator(p2us_fast):
+    robot, spring, q0, v0, _ = _setup("p2us")
+    a = pp.simulate(robot, None, 0.2, 1e-3, q0, v0, spring=spring)
+    b = pp.simulate(p2us_fast, None, 0.2, 1e-3, q0, v0, spring=spring)
+    assert a.meta["backend"] == "interpreted" and b.meta["backend"] == "compiled"
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-8)
+    # it moved (about a millimetre in 0.2 s)
+    assert np.abs(b.qa - b.qa[0]).max() > 5e-4
+
+
+def test_compiled_rk4_is_conservative_for_10s(p2us_fast):
+    _, spring, q0, v0, va = _setup("p2us")
+    log = pp.simulate(p2us_fast, None, 10.0, 1e-3, q0, v0, spring=spring)
+    assert log.meta["backend"] == "compiled" and log.meta["steps"] == 10000
+    _check_conservative(pp.load_robot("p2us"), log, spring, q0, va)  # checked with the interpreted model
+
+
+def test_controlled_run_is_the_same_with_either_backend(p2us_fast):
+    """ABS on a 30 %-uncertain plant with the sinusoidal disturbance: plant and controller model both
+    compiled (one library, two sets of inertias) give the interpreted run's log."""
+    raw = {"scenario": {"name": "cmp", "seed": 2}, "robot": {"urdf": "p2us", "uncertainty": 0.3, "uncertainty_seed": 7},
+           "controllers": [{"name": "ABS"}],
+           "reference": {"kind": "spline", "points": [[-0.03, -0.02, -0.30], [0.03, 0.02, -0.30]], "duration": 0.4,
+                         "margin": 0.0},
+           "disturbance": {"kind": "sinusoidal", "amplitude": [2.0, 3.0, 4.0], "omega": [12.0, 10.0, 8.0]},
+           "simulation": {"duration": 0.4}}
+    sc = build_scenario(raw)
+    (la, ma), = run_comparison(sc.plant, sc.nominal, sc.controllers, sc.reference, sc.disturbance, sc.sim).values()
+    sc = build_scenario(raw)
+    sim = {**sc.sim, "backend": "compiled"}
+    (lb, mb), = run_comparison(sc.plant, sc.nominal, sc.controllers, sc.reference, sc.disturbance, sim).values()
+    assert lb.meta["backend"] == "compiled" and sc.nominal.backend == "compiled"
+    np.testing.assert_allclose(lb.q, la.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(lb.tau, la.tau, rtol=0, atol=1e-6 * np.abs(la.tau).max())
+    assert abs(mb["rms"] - ma["rms"]) <= 1e-6 * ma["rms"]
+
+
+def test_fallback_without_a_compiler_warns_in_one_line(monkeypatch, tmp_path):
+    monkeypatch.setenv("CC", "")
+    monkeypatch.setenv("P2US_PIN_CACHE", str(tmp_path))
+    monkeypatch.setattr(C, "_REGISTRY", {})
+    with pytest.warns(RuntimeWarning) as rec:
+        robot = pp.load_robot("p2us").set_backend("compiled")
+    assert robot.backend == "interpreted" and robot._fast is None
+    msgs = [str(w.message) for w in rec]
+    assert len(msgs) == 1 and "no C compiler" in msgs[0] and "\n" not in msgs[0]
+    # and simulate(backend="compiled") warns the same way and runs the interpreted step
+    _, spring, q0, v0, _ = _setup("p2us")
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        log = pp.simulate(robot, None, 0.01, 1e-3, q0, v0, spring=spring, backend="compiled")
+    assert log.meta["backend"] == "interpreted" and log.meta["completed"]
+
+
+def test_unsupported_cases_warn_and_stay_interpreted(p2us_fast):
+    with pytest.warns(RuntimeWarning, match="no loop closure"):
+        walker = pp.load_robot("walker").set_backend("compiled")
+    assert walker.backend == "interpreted"
+    _, spring, q0, v0, _ = _setup("p2us")
+    with pytest.warns(RuntimeWarning, match="depend on the state"):
+        log = pp.simulate(p2us_fast, None, 0.01, 1e-3, q0, v0, disturbance=lambda t, qa, va: -0.1 * va)
+    assert log.meta["backend"] == "interpreted"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a time-only disturbance needs no fallback
+        from p2us_pin.core.disturbances import SinusoidalDisturbance
+
+        log = pp.simulate(p2us_fast, None, 0.01, 1e-3, q0, v0, disturbance=SinusoidalDisturbance([1, 2, 3], [5, 6, 7]))
+    assert log.meta["backend"] == "compiled"
+    with pytest.raises(ValueError, match="backend 'fast'"):
+        p2us_fast.set_backend("fast")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["p2us_lumped", "stewart"])
+def test_other_robots_terms_and_conservation(name):
+    fast = pp.load_robot(name).set_backend("compiled")
+    assert fast.backend == "compiled"
+    ref = pp.load_robot(name)
+    _compare_terms(fast, ref, _states(ref, 4, seed=2))
+    _, spring, q0, v0, va = _setup(name)
+    dur = 10.0 if name.startswith("p2us") else 2.0
+    log = pp.simulate(fast, None, dur, 1e-3, q0, v0, spring=spring)
+    assert log.meta["backend"] == "compiled"
+    _check_conservative(ref, log, spring, q0, va, every=500 if dur == 10.0 else 200)
