@@ -49,7 +49,23 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "2"
+CODE_VERSION = "3"
+#: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
+#: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
+CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
+
+
+def _cpu() -> str:
+    import platform
+
+    name = platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return name + "|" + line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return name + "|" + platform.processor()
 _REGISTRY: dict[str, "CompiledDynamics"] = {}
 
 
@@ -118,6 +134,7 @@ def model_key(robot, stage_newton: int, final_newton: int) -> str:
     m = robot.model
     h = hashlib.sha256()
     h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|{stage_newton}|{final_newton}".encode())
+    h.update(f"{' '.join(CFLAGS)}|{_cpu()}".encode())
     h.update(np.asarray(m.gravity.linear, float).tobytes())
     h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
     for j in range(1, m.njoints):
@@ -176,7 +193,7 @@ class CompiledDynamics:
             cg.add(f_step)
             cg.generate(tmp + os.sep)
             out = Path(tmp) / "lib.so"
-            cmd = [cc, "-O1", "-shared", "-fPIC", "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
+            cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
             r = subprocess.run(cmd, capture_output=True, text=True)
             if r.returncode != 0:
                 raise RuntimeError(f"{Path(cc).name} failed: {r.stderr.strip().splitlines()[-1:]}")
@@ -188,12 +205,16 @@ class CompiledDynamics:
         nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
         self._tq, self._tv = np.zeros(nq), np.zeros(nv)
         self._tp = np.zeros(self._terms.size1_in(2))
-        self._tout = [np.zeros(self._terms.size_out(i)[::-1]) for i in range(self._terms.n_out())]
+        shapes = [self._terms.size_out(i) for i in range(self._terms.n_out())]
+        sizes = [r * c for r, c in shapes]
+        self._tflat = np.zeros(sum(sizes))
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        self._tslices = [(int(offs[i]), int(offs[i + 1]), shapes[i]) for i in range(len(shapes))]
         buf, self._tcall = self._terms.buffer()
         for i, a in enumerate((self._tq, self._tv, self._tp)):
             buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self._tout):
-            buf.set_res(i, memoryview(a))
+        for i, (a0, a1, _) in enumerate(self._tslices):
+            buf.set_res(i, memoryview(self._tflat[a0:a1]))
         self._tbuf = buf
         self._sq, self._su = np.zeros(nq), np.zeros(ni)
         self._sF = np.zeros((3, na))  # column-major (na x 3) = row-major (3, na)
@@ -215,14 +236,16 @@ class CompiledDynamics:
         self._sp[:] = params
 
     def terms_arrays(self, q, v):
-        """(M_r, C_r, G_r, S, Sdot, J_f, dJ_f) as fresh numpy arrays."""
+        """(M_r, C_r, G_r, S, Sdot, J_f, dJ_f, singularity measure): views of one fresh array."""
         self._tq[:] = q
         self._tv[:] = v
         self._tcall()
-        o = self._tout
-        # CasADi is column-major: the (c, r)-shaped buffers hold the transposes
-        return (o[0].T.copy(), o[1].T.copy(), o[2].reshape(-1).copy(), o[3].T.copy(), o[4].T.copy(),
-                o[5].T.copy(), o[6].T.copy())
+        flat = self._tflat.copy()
+        # CasADi is column-major: a (r, c) output is the transpose of a C-order (c, r) array
+        out = [flat[a0:a1].reshape(c, r).T for a0, a1, (r, c) in self._tslices]
+        out[2] = out[2].reshape(-1)
+        out[7] = float(out[7][0, 0])
+        return out
 
     def set_spring(self, k=None, rest=None) -> None:
         """Linear springs on the actuated joints for :meth:`step` (None: none)."""
@@ -372,8 +395,11 @@ def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
             Jf[3:, jm.idx_v + c] = col[3:]
             dJf[:3, jm.idx_v + c] = d[:3] + cross(d[3:], pf) + cross(col[3:], pfd)
             dJf[3:, jm.idx_v + c] = d[3:]
-    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x) for x in (Mr, Cr, Gr, S, Sd, Jf, dJf)],
-                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "Jf", "dJf"], {"cse": True})
+    # singularity measure: max(|S|_max, Frobenius condition number of M_r) (NaN if anything is)
+    Mi = ca.inv(Mr)
+    sing = ca.fmax(ca.mmax(ca.fabs(S)), ca.norm_fro(Mr) * ca.norm_fro(Mi)) + 0.0 * ca.sum1(ca.vec(Cr))
+    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x) for x in (Mr, Cr, Gr, S, Sd, Jf, dJf, sing)],
+                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "Jf", "dJf", "singular"], {"cse": True})
 
     # ---------------------------------------------------------------- RK4 step
     qs = ca.SX.sym("q", nq)
@@ -607,6 +633,7 @@ class BoundDynamics:
         self.robot = robot
         self.params = _params_of(robot.model)
         self._pose = robot.task_type != "position"
+        self._ai = robot.actuated_are_independent
 
     def _use(self):
         if self.cd.owner is not self:
@@ -615,18 +642,25 @@ class BoundDynamics:
 
     def reduced_terms(self, q, v, check: bool = True) -> ReducedTerms:
         self._use()
-        Mr, Cr, Gr, S, Sd, Jf, dJf = self.cd.terms_arrays(q, v)
+        Mr, Cr, Gr, S, Sd, Jf, dJf, sing = self.cd.terms_arrays(q, v)
         r = self.robot
-        if check:
-            if not np.isfinite(S.sum()) or np.abs(S).max() > r.singular_cond:
-                raise SingularityError("singular configuration: the loop-closure Jacobian (dependent block) "
-                                       "loses rank (compiled backend: |S| above the singularity bound)")
-            ev = np.linalg.eigvalsh(Mr)
-            c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
-            if not c < r.singular_cond:
+        if check and not sing < r.singular_cond:
+            # the compiled measure (largest |S| entry, Frobenius condition number of M_r) is above the
+            # bound: name the cause with the interpreted checks
+            if np.isfinite(S.sum()) and np.abs(S).max() <= r.singular_cond:
+                ev = np.linalg.eigvalsh(Mr)
+                c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
+                if c < r.singular_cond:
+                    return self._terms(q, v, Mr, Cr, Gr, S, Sd, Jf, dJf)
                 raise SingularityError(f"singular configuration: the reduced mass matrix is ill-conditioned "
                                        f"(condition number {c:.3g})")
-        Br = None if r.actuated_are_independent else S.T @ r.B
+            raise SingularityError("singular configuration: the loop-closure Jacobian (dependent block) "
+                                   f"loses rank (|S| = {np.abs(S).max():.3g}, compiled backend)")
+        return self._terms(q, v, Mr, Cr, Gr, S, Sd, Jf, dJf)
+
+    def _terms(self, q, v, Mr, Cr, Gr, S, Sd, Jf, dJf) -> ReducedTerms:
+        r = self.robot
+        Br = None if self._ai else S.T @ r.B
         if not self._pose:
             return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3], B=Br)
         d = r.data

@@ -1,0 +1,286 @@
+"""Compiled closed-loop dynamics next to the interpreted path and MuJoCo, measured in one run.
+
+Rows (one JSON object per line, then a table), on the conservative set-up of benchmarks/p2us_mujoco.py
+(spring-balanced mid-workspace pose, initial actuated velocity, no damping, gravity, dt = 1 ms):
+
+* ``step``: µs per step of ``pp.simulate`` with the interpreted backend (RK4 + projection), with the
+  compiled backend (RK4 in independent coordinates + Newton closure, generated C), and the bare
+  compiled step call (no simulate loop); MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF
+  (``p2us_pin.core.mjcf``) of the same mechanism, spring and initial state; ratios to MuJoCo Euler;
+  loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``;
+* ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states);
+* ``compile``: seconds to generate + compile the library into an empty cache, and to load it from the
+  cache (a new process would pay only the latter);
+* ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
+  (plant + controller model), interpreted and compiled, wall seconds of ``run_comparison``;
+* ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
+  seconds by the compiled step (sequential, one library, per-plant inertias), against
+  ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
+
+Targets (issue 15): compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s.
+The machine is shared: compare only numbers of the same run.
+
+Run: ``PYTHONPATH=. python benchmarks/bench_compiled.py [--robots p2us stewart] [--duration 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import p2us_pin as pp  # noqa: E402
+from p2us_pin.core import compiled as C  # noqa: E402
+
+SETUPS = {
+    "p2us": (np.array([0.01, -0.01, -0.30]), 300.0, 0.05 * np.array([1.0, -0.5, 0.3])),
+    "stewart": (np.array([0.01, -0.01, 1.80, 0.01, 0.02, -0.01]), 2e5,
+                0.02 * np.array([1.0, -0.5, 0.3, 0.7, -0.2, 0.4])),
+}
+DT = 1e-3
+
+
+def setup(name):
+    robot = pp.load_robot(name)
+    x, k, va = SETUPS[name]
+    qa = robot.inverse_kinematics(x)
+    q0 = robot.assemble(qa)
+    G = robot.reduced_terms(q0, np.zeros(robot.nv)).G
+    spring = pp.JointSpring(np.full(robot.na, k), qa + G / k)
+    return robot, spring, q0, robot.velocity_from_actuated(q0, va)
+
+
+def ours(robot, spring, q0, v0, duration, repeats, backend):
+    walls = []
+    for _ in range(repeats):
+        log = pp.simulate(robot, None, duration, DT, q0, v0, spring=spring, backend=backend)
+        walls.append(log.wall_s / log.meta["steps"])
+    assert log.meta["backend"] == backend
+    ref = pp.load_robot(robot.desc.path)  # residuals recomputed by the interpreted model
+    E = log.energy
+    return {"us_per_step": 1e6 * float(np.median(walls)), "us_min": 1e6 * float(np.min(walls)),
+            "loop_error_m": float(max(np.abs(ref.constraint_residual(q)).max() for q in log.q[::10])),
+            "energy_drift": float(np.abs(E - E[0]).max() / log.kinetic.max())}
+
+
+def bare_step(fast, q0, v0, spring, n, repeats):
+    cd = fast.cd
+    cd.set_spring(spring.k, spring.rest)
+    cd.set_limits()
+    F = np.zeros((3, fast.robot.na))
+    out = []
+    for _ in range(repeats):
+        q, u = q0.copy(), v0[fast.robot.idx_vi].copy()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            qn, vn, res, _ = fast.step(q, u, F, DT)
+            q = qn
+            u = vn[fast.robot.idx_vi]
+        out.append((time.perf_counter() - t0) / n)
+    return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
+
+
+def per_call(fn, states, calls, batches):
+    meds = []
+    for b in range(batches):
+        q, v = states[b % len(states)]
+        fn(q, v)
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn(q, v)
+        meds.append((time.perf_counter() - t0) / calls)
+    return 1e6 * float(np.median(meds)), 1e6 * float(np.min(meds))
+
+
+def states(robot, n, seed=0):
+    x0 = SETUPS[robot.name][0]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        q = robot.assemble(robot.inverse_kinematics(x0 + rng.uniform(-1, 1, robot.nx) * 0.02))
+        out.append((q, robot.velocity_from_actuated(q, rng.normal(size=robot.na) * 0.1)))
+    return out
+
+
+def compile_times(name):
+    """(cold compile s, cache-hit load s) in a fresh cache folder."""
+    with tempfile.TemporaryDirectory() as tmp:
+        old = os.environ.get("P2US_PIN_CACHE")
+        os.environ["P2US_PIN_CACHE"] = tmp
+        saved = dict(C._REGISTRY)
+        C._REGISTRY.clear()
+        try:
+            robot = pp.load_robot(name)
+            t0 = time.perf_counter()
+            b = C.compiled_for(robot)
+            cold = time.perf_counter() - t0
+            C._REGISTRY.clear()
+            t0 = time.perf_counter()
+            b2 = C.compiled_for(robot)
+            hit = time.perf_counter() - t0
+            assert b2.cd.cache_hit and not b.cd.cache_hit
+        finally:
+            C._REGISTRY.clear()
+            C._REGISTRY.update(saved)
+            if old is None:
+                os.environ.pop("P2US_PIN_CACHE", None)
+            else:
+                os.environ["P2US_PIN_CACHE"] = old
+    return cold, hit
+
+
+def abs_maneuver(duration):
+    from p2us_pin.core.tracking import build_scenario, run_comparison
+    from p2us_pin.families.p2us.planning import plan_reference
+
+    with open(ROOT / "configs" / "p2us_maneuver1.toml", "rb") as f:
+        cfg = tomllib.load(f)
+    plan = plan_reference(pp.load_robot("p2us"), cfg["reference"], cfg["scenario"]["seed"])
+    out = {}
+    for backend in ("interpreted", "compiled"):
+        sc = build_scenario(cfg, duration=duration, plan_result=plan)
+        sim = {**sc.sim, "backend": backend}
+        t0 = time.perf_counter()
+        res = run_comparison(sc.plant, sc.nominal, {"ABS": sc.controllers["ABS"]}, sc.reference, sc.disturbance, sim)
+        wall = time.perf_counter() - t0
+        log, m = res["ABS"]
+        out[backend] = {"wall_s": wall, "loop_wall_s": log.wall_s, "rms_mm": 1e3 * m["rms"],
+                        "backend": log.meta["backend"], "completed": log.meta["completed"]}
+    return out
+
+
+def batch(name, n_plants, sim_s, seed=11):
+    """Throughput (simulated s per wall s) of n_plants compiled plants vs MuJoCo rollout of n copies."""
+    import mujoco
+    from mujoco import rollout
+
+    from p2us_pin.core import mjcf
+
+    robot, spring, q0, v0 = setup(name)
+    rng = np.random.default_rng(seed)
+    plants = [robot.scaled(rng.uniform(0.7, 1.3, robot.model.njoints - 1)).set_backend("compiled")
+              for _ in range(n_plants)]
+    n = int(round(sim_s / DT))
+    F = np.zeros((3, robot.na))
+    cd = plants[0]._fast.cd
+    cd.set_spring(spring.k, spring.rest)
+    cd.set_limits()
+    qs = [q0.copy() for _ in plants]
+    us = [v0[robot.idx_vi].copy() for _ in plants]
+    t0 = time.perf_counter()
+    for i, p in enumerate(plants):  # plant by plant: the inertias are loaded once per plant
+        q, u = qs[i], us[i]
+        fs = p._fast
+        for _ in range(n):
+            qn, vn, res, _ = fs.step(q, u, F, DT)
+            q, u = qn.copy(), vn[robot.idx_vi]
+    ours_wall = time.perf_counter() - t0
+    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    d = mujoco.MjData(mjm)
+    qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco.mj_forward(mjm, d)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    st = np.zeros(mujoco.mj_stateSize(mjm, spec))
+    mujoco.mj_getState(mjm, d, st, spec)
+    init = np.tile(st, (n_plants, 1))
+    t0 = time.perf_counter()
+    rollout.rollout(mjm, d, init, nstep=n)
+    mj_wall = time.perf_counter() - t0
+    return {"plants": n_plants, "sim_s_each": sim_s, "ours_wall_s": ours_wall, "mujoco_wall_s": mj_wall,
+            "ours_sim_s_per_wall_s": n_plants * sim_s / ours_wall, "mujoco_sim_s_per_wall_s": n_plants * sim_s / mj_wall}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--robots", nargs="+", default=["p2us"], choices=sorted(SETUPS))
+    ap.add_argument("--duration", type=float, default=2.0, help="simulated s per timed run")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--abs-duration", type=float, default=10.0)
+    ap.add_argument("--batch", type=int, default=64, help="plants in the batch row (0: skip)")
+    ap.add_argument("--batch-s", type=float, default=0.5, help="simulated s per plant in the batch row")
+    ap.add_argument("--no-compile-time", action="store_true", help="skip the cold-compile row")
+    a = ap.parse_args(argv)
+    from p2us_mujoco import run_mujoco
+
+    rows = []
+
+    def emit(row):
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+
+    for name in a.robots:
+        robot, spring, q0, v0 = setup(name)
+        if not a.no_compile_time:
+            cold, hit = compile_times(name)
+            emit({"robot": name, "row": "compile", "cold_compile_s": cold, "cache_hit_s": hit})
+        fast = pp.load_robot(name).set_backend("compiled")
+        interp = ours(robot, spring, q0, v0, a.duration, a.repeats, "interpreted")
+        comp = ours(fast, spring, q0, v0, a.duration, a.repeats, "compiled")
+        bare, bare_min = bare_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
+        mj = {}
+        for integ in ("Euler", "RK4"):
+            r = run_mujoco(robot, spring, q0, v0, a.duration, a.repeats, integ)
+            mj[integ] = r
+        eul = mj["Euler"]["us_per_step"]
+        for label, r in (("interpreted simulate", interp), ("compiled simulate", comp)):
+            emit({"robot": name, "row": "step", "what": label, **r, "ratio_to_mujoco_euler": r["us_per_step"] / eul})
+        emit({"robot": name, "row": "step", "what": "compiled bare step", "us_per_step": bare, "us_min": bare_min,
+              "ratio_to_mujoco_euler": bare / eul})
+        for integ, r in mj.items():
+            emit({"robot": name, "row": "step", "what": f"mujoco {integ}", "us_per_step": r["us_per_step"],
+                  "loop_error_m": r["loop_error_m"], "energy_drift": r["energy_drift"],
+                  "ratio_to_mujoco_euler": r["us_per_step"] / eul})
+        sts = states(robot, 10)
+        ti = per_call(lambda q, v: robot.reduced_terms(q, v), sts, 200, 15)
+        tc = per_call(lambda q, v: fast.reduced_terms(q, v), sts, 200, 15)
+        emit({"robot": name, "row": "reduced_terms", "interpreted_us": ti[0], "compiled_us": tc[0],
+              "compiled_us_min": tc[1], "speedup": ti[0] / tc[0], "target_us": 20.0, "met": tc[0] <= 20.0})
+        emit({"robot": name, "row": "targets", "step_le_mujoco_euler": comp["us_per_step"] <= eul,
+              "bare_step_le_mujoco_euler": bare <= eul})
+        if name == "p2us" and a.abs_duration > 0:
+            r = abs_maneuver(a.abs_duration)
+            emit({"robot": name, "row": "abs_maneuver", "sim_s": a.abs_duration, **{f"{k}_{kk}": vv for k, v in r.items()
+                                                                                    for kk, vv in v.items()},
+                  "target_s": 1.0, "met": r["compiled"]["wall_s"] <= 1.0})
+        if a.batch:
+            emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s)})
+    # table
+    print()
+    print(f"{'robot':8} {'row':14} {'what':22} {'us/step':>9} {'x MJ Euler':>10} {'loop err m':>11} {'drift':>9}")
+    for r in rows:
+        if r["row"] == "step":
+            le = r.get("loop_error_m")
+            dr = r.get("energy_drift")
+            print(f"{r['robot']:8} {'step':14} {r['what']:22} {r['us_per_step']:9.1f} {r['ratio_to_mujoco_euler']:10.2f} "
+                  f"{'' if le is None else f'{le:.2g}':>11} {'' if dr is None else f'{dr:.2g}':>9}")
+        elif r["row"] == "reduced_terms":
+            print(f"{r['robot']:8} {'reduced_terms':14} {'interp / compiled':22} {r['interpreted_us']:9.1f} / "
+                  f"{r['compiled_us']:.1f} us (x{r['speedup']:.1f}, target 20 us: {'met' if r['met'] else 'NOT met'})")
+        elif r["row"] == "compile":
+            print(f"{r['robot']:8} {'compile':14} {'cold / cache hit':22} {r['cold_compile_s']:.1f} s / {r['cache_hit_s']:.3f} s")
+        elif r["row"] == "abs_maneuver":
+            print(f"{r['robot']:8} {'abs 10 s':14} {'interp / compiled':22} {r['interpreted_wall_s']:.2f} s / "
+                  f"{r['compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'})")
+        elif r["row"] == "batch":
+            print(f"{r['robot']:8} {'batch':14} {str(r['plants']) + ' plants':22} ours {r['ours_sim_s_per_wall_s']:.1f}"
+                  f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s")
+        elif r["row"] == "targets":
+            print(f"{r['robot']:8} {'target':14} step <= MuJoCo Euler: simulate {'met' if r['step_le_mujoco_euler'] else 'NOT met'}"
+                  f", bare step {'met' if r['bare_step_le_mujoco_euler'] else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
