@@ -138,6 +138,13 @@ def compile_times(name):
                 os.environ.pop("P2US_PIN_CACHE", None)
             else:
                 os.environ["P2US_PIN_CACHE"] = old
+            # keep the library for the rest of the run (same key in the user cache: no second compile)
+            dest = C.cache_dir() / b.cd.key / "lib.so"
+            if not dest.exists():
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                import shutil
+
+                shutil.copy(b.cd.folder / "lib.so", dest)
     return cold, hit
 
 

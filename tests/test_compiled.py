@@ -55,7 +55,7 @@ def test_reduced_terms_match_pinocchio(p2us_fast):
     # a copy with other inertias (a plant with 30 % uncertainty) uses the same library, its own inertias
     f = np.random.default_rng(7).uniform(0.7, 1.3, ref.model.njoints - 1)
     fast2, ref2 = p2us_fast.scaled(f), ref.scaled(f)
-    assert fast2.backend == "compiled" and fast2._fast.cd is p2us_fast._fast.cd
+    assert fast2.backend == "compiled" and fast2._fast.cd.library is p2us_fast._fast.cd.library
     _compare_terms(fast2, ref2, _states(ref, 3, seed=5))
     _compare_terms(p2us_fast, ref, _states(ref, 1, seed=4))  # and the first one still has its own
 

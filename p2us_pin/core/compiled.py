@@ -177,6 +177,7 @@ class CompiledDynamics:
             self.compile_s = time.perf_counter() - t0
         self._terms = ca.external("terms", str(lib))
         self._step = ca.external("step", str(lib))
+        self.library = self  # the object that loaded the library (forks share it)
         self._bind()
 
     # ---------------------------------------------------------------- generation
@@ -229,7 +230,16 @@ class CompiledDynamics:
         for i, a in enumerate((self._sqn, self._svn, self._sres, self._sviol)):
             buf.set_res(i, memoryview(a))
         self._sbuf = buf
-        self.owner = None  # the BoundDynamics whose inertias are loaded
+
+    def fork(self) -> "CompiledDynamics":
+        """A view of the same compiled library with its own argument/result buffers (one per robot:
+        a plant and its controller model alternate without reloading inertias)."""
+        import copy
+
+        out = copy.copy(self)
+        out.library = self.library
+        out._bind()
+        return out
 
     def set_params(self, params: np.ndarray) -> None:
         self._tp[:] = params
@@ -629,19 +639,14 @@ class BoundDynamics:
     """A :class:`CompiledDynamics` with one Robot's inertias: ``reduced_terms`` and ``step``."""
 
     def __init__(self, cd: CompiledDynamics, robot):
-        self.cd = cd
+        self.cd = cd.fork()  # own buffers, this robot's inertias loaded once
         self.robot = robot
         self.params = _params_of(robot.model)
+        self.cd.set_params(self.params)
         self._pose = robot.task_type != "position"
         self._ai = robot.actuated_are_independent
 
-    def _use(self):
-        if self.cd.owner is not self:
-            self.cd.set_params(self.params)
-            self.cd.owner = self
-
     def reduced_terms(self, q, v, check: bool = True) -> ReducedTerms:
-        self._use()
         Mr, Cr, Gr, S, Sd, Jf, dJf, sing = self.cd.terms_arrays(q, v)
         r = self.robot
         if check and not sing < r.singular_cond:
@@ -678,7 +683,6 @@ class BoundDynamics:
 
     def step(self, q, u, F, h, out=None):
         """:meth:`CompiledDynamics.step` with this robot's inertias (springs and limits: set on ``cd``)."""
-        self._use()
         return self.cd.step(q, u, F, h, out)
 
 

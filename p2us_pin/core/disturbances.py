@@ -18,7 +18,8 @@ PAPER_SINUSOID = {"kind": "sinusoidal", "amplitude": [2.0, 3.0, 4.0], "omega": [
 class SinusoidalDisturbance:
     """f_i(t) = amplitude_i sin(omega_i t + phase_i) [N]."""
 
-    #: depends on time only (the compiled RK4 step takes it at the stage times)
+    #: depends on time only: ``self(t)`` with ``t`` a column of times gives one row per time (the
+    #: compiled RK4 step takes its three stage times in one call)
     time_only = True
 
     def __init__(self, amplitude, omega, phase=None, na: int = 3):

@@ -125,6 +125,10 @@ class SimulationLog:
         return out
 
 
+#: stage times of the compiled RK4 step (fractions of h), a column for time-only disturbances
+STAGE_TIMES = np.array([[0.0], [0.5], [1.0]])
+
+
 def lie_group_blocks(model: pin.Model) -> list[tuple[int, int]]:
     """Velocity blocks of the joints whose configuration space is a Lie group (nq != nv: free flyers,
     spherical, planar, continuous); on every other joint the chart rate is the velocity itself."""
@@ -203,7 +207,8 @@ def simulate(
     ``backend``: ``"interpreted"`` or ``"compiled"`` (default: the plant's :attr:`Robot.backend`). The
     compiled RK4 step (:mod:`p2us_pin.core.compiled`) integrates the same dynamics in the independent
     coordinates with the loops closed by Newton at the end of every step; it takes efforts held
-    over the step and time-only disturbances (``time_only`` attribute). With a continuous actuation
+    over the step and time-only disturbances (``time_only = True``: ``disturbance(t)`` with ``t`` a
+    float or a column of times, giving one row of efforts per time). With a continuous actuation
     model, a state-dependent disturbance or the semi-implicit integrator it warns in one line and
     the interpreted step runs. Controllers get ``nominal.reduced_terms`` either way.
 
@@ -389,7 +394,11 @@ def simulate(
             TAU[k] = tau_a
             d1 = None
             if disturbance is not None:
-                d1 = DIST[k] = disturbance(t, qa, va)
+                if fast is None:
+                    d1 = DIST[k] = disturbance(t, qa, va)
+                else:  # time-only: the compiled step's three stage times in one call
+                    dd = disturbance(t + STAGE_TIMES * h)
+                    d1 = DIST[k] = dd[0]
             if k == n:
                 RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
                 if RES[k] > residual_tol:
@@ -404,9 +413,8 @@ def simulate(
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
                 FS[:] = tau_a
                 if disturbance is not None:
-                    FS[0] += d1
-                    FS[1] += disturbance(t + 0.5 * h, qa, va)
-                    FS[2] += disturbance(t + h, qa, va)
+                    FS += dd
+
                 q, v, res, viol = fast.step(q, v[ivi], FS, h, out=(Q[k + 1], V[k + 1]))
             elif integrator == "rk4":
                 RES[k] = res
