@@ -14,7 +14,8 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
   (plant + controller model), interpreted and compiled, wall seconds of ``run_comparison``;
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
-  seconds by the compiled step (sequential, one library, per-plant inertias), against
+  seconds by the compiled step mapped over the plants (``compiled.batch_stepper``: one call per step,
+  one library, per-plant inertias, one thread), against
   ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
 
 Targets (issue 15): compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s.
@@ -180,20 +181,14 @@ def batch(name, n_plants, sim_s, seed=11):
     plants = [robot.scaled(rng.uniform(0.7, 1.3, robot.model.njoints - 1)).set_backend("compiled")
               for _ in range(n_plants)]
     n = int(round(sim_s / DT))
-    F = np.zeros((3, robot.na))
-    cd = plants[0]._fast.cd
-    cd.set_spring(spring.k, spring.rest)
-    cd.set_limits()
-    qs = [q0.copy() for _ in plants]
-    us = [v0[robot.idx_vi].copy() for _ in plants]
+    bs = C.batch_stepper(plants)  # one call steps every plant (casadi map over the compiled step)
+    bs.k[:], bs.rest[:] = spring.k, spring.rest
+    bs.q[:] = q0
+    bs.u[:] = v0[robot.idx_vi]
     t0 = time.perf_counter()
-    for i, p in enumerate(plants):  # plant by plant: the inertias are loaded once per plant
-        q, u = qs[i], us[i]
-        fs = p._fast
-        for _ in range(n):
-            qn, vn, res, _ = fs.step(q, u, F, DT)
-            q, u = qn.copy(), vn[robot.idx_vi]
+    bs.run(n, DT)
     ours_wall = time.perf_counter() - t0
+    assert np.all(bs.residual < 1e-9), bs.residual.max()
     mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
     d = mujoco.MjData(mjm)
     qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)

@@ -144,3 +144,21 @@ def test_other_robots_terms_and_conservation(name):
     log = pp.simulate(fast, None, dur, 1e-3, q0, v0, spring=spring)
     assert log.meta["backend"] == "compiled"
     _check_conservative(ref, log, spring, q0, va, every=500 if dur == 10.0 else 200)
+
+
+def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
+    """casadi-map batch of 3 plants with their own inertias = each plant's own compiled step."""
+    _, spring, q0, v0, _ = _setup("p2us")
+    rng = np.random.default_rng(1)
+    plants = [p2us_fast.scaled(rng.uniform(0.7, 1.3, p2us_fast.model.njoints - 1)) for _ in range(3)]
+    bs = C.batch_stepper(plants)
+    bs.k[:], bs.rest[:] = spring.k, spring.rest
+    bs.q[:] = q0
+    bs.u[:] = v0[p2us_fast.idx_vi]
+    bs.run(50, 1e-3)
+    for i, p in enumerate(plants):
+        log = pp.simulate(p, None, 0.05, 1e-3, q0, v0, spring=spring)
+        np.testing.assert_allclose(bs.q[i], log.q[-1], rtol=0, atol=1e-12)
+    assert np.abs(bs.q[0] - bs.q[1]).max() > 1e-6  # the inertias differ, so do the motions
+    with pytest.raises(ValueError, match="compiled backend"):
+        C.batch_stepper([pp.load_robot("p2us")])

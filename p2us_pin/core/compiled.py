@@ -49,7 +49,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "3"
+CODE_VERSION = "4"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
 CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
@@ -206,8 +206,9 @@ class CompiledDynamics:
         nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
         self._tq, self._tv = np.zeros(nq), np.zeros(nv)
         self._tp = np.zeros(self._terms.size1_in(2))
-        shapes = [self._terms.size_out(i) for i in range(self._terms.n_out())]
-        sizes = [r * c for r, c in shapes]
+        shapes = [self._terms.size_out(i)[::-1] for i in range(self._terms.n_out())]  # (transposed outputs)
+        shapes[2] = (shapes[2][0],)  # G: a vector
+        sizes = [int(np.prod(sh)) for sh in shapes]
         self._tflat = np.zeros(sum(sizes))
         offs = np.concatenate([[0], np.cumsum(sizes)])
         self._tslices = [(int(offs[i]), int(offs[i + 1]), shapes[i]) for i in range(len(shapes))]
@@ -251,10 +252,8 @@ class CompiledDynamics:
         self._tv[:] = v
         self._tcall()
         flat = self._tflat.copy()
-        # CasADi is column-major: a (r, c) output is the transpose of a C-order (c, r) array
-        out = [flat[a0:a1].reshape(c, r).T for a0, a1, (r, c) in self._tslices]
-        out[2] = out[2].reshape(-1)
-        out[7] = float(out[7][0, 0])
+        out = [flat[a0:a1].reshape(sh) for a0, a1, sh in self._tslices[:7]]
+        out.append(float(flat[-1]))
         return out
 
     def set_spring(self, k=None, rest=None) -> None:
@@ -283,6 +282,51 @@ class CompiledDynamics:
             out[1][:] = self._svn
             return out[0], out[1], float(self._sres[0]), float(self._sviol[0])
         return self._sqn, self._svn, float(self._sres[0]), float(self._sviol[0])
+
+
+class BatchStep:
+    """The compiled step of ``n`` plants of one library in one call (``casadi.Function.map``): for
+    sweeps and tuning. Rows of every array are plants: ``q`` (n, nq), ``u`` (n, ni), ``F`` (n, 3, na),
+    ``params`` (n, n_params) (each plant its own inertias), ``k``, ``rest``, ``lo``, ``hi`` (n, na)."""
+
+    def __init__(self, cd: CompiledDynamics, n: int, params, idx_vi):
+        self.n = int(n)
+        f = cd._step.map(self.n, "serial")
+        na, nq, nv, ni = cd.na, cd.nq, cd.nv, cd.ni
+        self.q, self.u = np.zeros((n, nq)), np.zeros((n, ni))
+        self.F = np.zeros((n, 3, na))
+        self.k, self.rest = np.zeros((n, na)), np.zeros((n, na))
+        self.h = np.zeros(n)
+        self.params = np.array(params, float).reshape(n, -1)
+        self.lo, self.hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
+        self.q_next, self.v_next = np.zeros((n, nq)), np.zeros((n, nv))
+        self.residual, self.violation = np.zeros(n), np.zeros(n)
+        self._buf, self._call = f.buffer()
+        for i, a in enumerate((self.q, self.u, self.F, self.k, self.rest, self.h, self.params, self.lo, self.hi)):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((self.q_next, self.v_next, self.residual, self.violation)):
+            self._buf.set_res(i, memoryview(a))
+        self._f = f
+        self.idx_vi = np.asarray(idx_vi)
+
+    def run(self, steps: int, h: float) -> None:
+        """``steps`` steps of every plant from (q, u), efforts F held; (q, u) advance in place."""
+        self.h[:] = h
+        for _ in range(int(steps)):
+            self._call()
+            self.q[:] = self.q_next
+            self.u[:] = self.v_next[:, self.idx_vi]
+
+
+def batch_stepper(robots) -> BatchStep:
+    """A :class:`BatchStep` over compiled robots sharing one library (e.g. copies with other inertias)."""
+    fasts = [r._fast for r in robots]
+    if any(f is None for f in fasts):
+        raise ValueError("batch_stepper: every robot needs the compiled backend (robot.set_backend('compiled'))")
+    lib = fasts[0].cd.library
+    if any(f.cd.library is not lib for f in fasts):
+        raise ValueError("batch_stepper: the robots do not share one compiled library (different trees)")
+    return BatchStep(lib, len(robots), [f.params for f in fasts], robots[0].idx_vi)
 
 
 def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
@@ -408,7 +452,8 @@ def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
     # singularity measure: max(|S|_max, Frobenius condition number of M_r) (NaN if anything is)
     Mi = ca.inv(Mr)
     sing = ca.fmax(ca.mmax(ca.fabs(S)), ca.norm_fro(Mr) * ca.norm_fro(Mi)) + 0.0 * ca.sum1(ca.vec(Cr))
-    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x) for x in (Mr, Cr, Gr, S, Sd, Jf, dJf, sing)],
+    # outputs transposed: CasADi's column-major X^T is the row-major X numpy reads without a copy
+    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x).T for x in (Mr, Cr, Gr, S, Sd, Jf, dJf, sing)],
                           ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "Jf", "dJf", "singular"], {"cse": True})
 
     # ---------------------------------------------------------------- RK4 step
