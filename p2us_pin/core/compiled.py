@@ -11,20 +11,21 @@ in one line and returns None: the interpreted path is used.
 
 Two functions are compiled:
 
-``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J_f, dJ_f)``
+``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J_f, dJ_f, singular)``
     the reduced terms of :meth:`Robot.reduced_terms` (``J_f``, ``dJ_f``: the task frame's 6 x nv
     Jacobian, ``LOCAL_WORLD_ALIGNED``, and its time variation), equal to the interpreted ones to
-    round-off (tests: 1e-12).
+    round-off (tests: 1e-12); ``singular``: max(largest |S| entry, Frobenius condition number of M_r).
 
-``step(q, u, F, k, rest, h, p) -> (q+, v+, residual)``
-    one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``): at every
-    stage the dependent coordinates are put back on the loop manifold by ``stage_newton`` Newton
-    iterations on the loop residual (independent coordinates fixed, started from
-    ``q_k (+) c h v``), the end point by ``final_newton`` iterations, and ``v+ = S(q+) u+``: the loops
-    are closed to round-off at every stage and the velocity is exactly in ker J_c. ``F`` (na x 3):
-    actuator efforts at t, t + h/2 and t + h (held efforts plus a time-only disturbance);
-    ``k``, ``rest``: linear springs on the actuated joints (zero k: none); ``residual``: the largest
-    loop residual [m] of ``q+``.
+``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, residual, limit violation)``
+    one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``). The
+    stage configurations are the second-order expansion of the loop manifold about ``q_k``,
+    ``q_k (+) (S_k dq_i + a_c (c h)^2 / 2)`` with ``a_c`` the loop acceleration at zero independent
+    acceleration, O(h^3) from the manifold; the end point is put on it by ``final_newton`` Newton
+    iterations on the loop residual (independent coordinates fixed) from that expansion, and
+    ``v+ = S u+``. ``F`` (3 x na, row-major): actuator efforts at t, t + h/2 and t + h (held
+    efforts plus a time-only disturbance); ``k``, ``rest``: linear springs on the actuated joints;
+    ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
+    ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
