@@ -11,10 +11,11 @@ in one line and returns None: the interpreted path is used.
 
 Two functions are compiled:
 
-``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J_f, dJ_f, singular)``
-    the reduced terms of :meth:`Robot.reduced_terms` (``J_f``, ``dJ_f``: the task frame's 6 x nv
-    Jacobian, ``LOCAL_WORLD_ALIGNED``, and its time variation), equal to the interpreted ones to
-    round-off (tests: 1e-12); ``singular``: max(largest |S| entry, Frobenius condition number of M_r).
+``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J, Jdot, singular)``
+    the reduced terms of :meth:`Robot.reduced_terms` (``J``, ``Jdot``: the task Jacobian in the
+    independent coordinates, position or position + roll-pitch-yaw, and its time derivative), equal to
+    the interpreted ones to round-off (tests: 1e-12); ``singular``: max(largest |S| entry, Frobenius
+    condition number of M_r).
 
 ``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, residual, limit violation)``
     one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``). The
@@ -50,7 +51,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "4"
+CODE_VERSION = "5"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
 CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
@@ -248,7 +249,7 @@ class CompiledDynamics:
         self._sp[:] = params
 
     def terms_arrays(self, q, v):
-        """(M_r, C_r, G_r, S, Sdot, J_f, dJ_f, singularity measure): views of one fresh array."""
+        """(M_r, C_r, G_r, S, Sdot, J, Jdot, singularity measure): views of one fresh array."""
         self._tq[:] = q
         self._tv[:] = v
         self._tcall()
@@ -450,12 +451,35 @@ def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
             Jf[3:, jm.idx_v + c] = col[3:]
             dJf[:3, jm.idx_v + c] = d[:3] + cross(d[3:], pf) + cross(col[3:], pfd)
             dJf[3:, jm.idx_v + c] = d[3:]
+    # task Jacobian in independent coordinates and its time derivative (xd = J u): position, or
+    # position and Pinocchio roll-pitch-yaw (ZYX, omega = E(rpy) rpy', E for LOCAL_WORLD_ALIGNED)
+    u_i = v[vi]
+    Jlin = ca.mtimes(Jf[:3, :], S)
+    dJlin = ca.mtimes(dJf[:3, :], S) + ca.mtimes(Jf[:3, :], Sd)
+    if robot.task_type == "position":
+        Jt, Jtd = Jlin, dJlin
+    else:
+        Rf = ca.mtimes(R[tj], ca.SX(robot.task_placement.rotation))
+        rpy = ca.vertcat(ca.atan2(Rf[2, 1], Rf[2, 2]), ca.atan2(-Rf[2, 0], ca.sqrt(Rf[2, 1] ** 2 + Rf[2, 2] ** 2)),
+                         ca.atan2(Rf[1, 0], Rf[0, 0]))
+        cp_, sp_, cy_, sy_ = ca.cos(rpy[1]), ca.sin(rpy[1]), ca.cos(rpy[2]), ca.sin(rpy[2])
+        E = ca.vertcat(ca.horzcat(cp_ * cy_, -sy_, 0), ca.horzcat(cp_ * sy_, cy_, 0), ca.horzcat(-sp_, 0, 1))
+        Ei = ca.inv(E)
+        Jw = ca.mtimes(Jf[3:, :], S)
+        rpyd = ca.mtimes(Ei, ca.mtimes(Jw, u_i))
+        pd, yd = rpyd[1], rpyd[2]
+        Ed = ca.vertcat(ca.horzcat(-sp_ * pd * cy_ - cp_ * sy_ * yd, -cy_ * yd, 0),
+                        ca.horzcat(-sp_ * pd * sy_ + cp_ * cy_ * yd, -sy_ * yd, 0),
+                        ca.horzcat(-cp_ * pd, 0, 0))
+        Jwd = ca.mtimes(dJf[3:, :], S) + ca.mtimes(Jf[3:, :], Sd)
+        Jt = ca.vertcat(Jlin, ca.mtimes(Ei, Jw))
+        Jtd = ca.vertcat(dJlin, ca.mtimes(Ei, Jwd - ca.mtimes(ca.mtimes(Ed, Ei), Jw)))
     # singularity measure: max(|S|_max, Frobenius condition number of M_r) (NaN if anything is)
     Mi = ca.inv(Mr)
     sing = ca.fmax(ca.mmax(ca.fabs(S)), ca.norm_fro(Mr) * ca.norm_fro(Mi)) + 0.0 * ca.sum1(ca.vec(Cr))
     # outputs transposed: CasADi's column-major X^T is the row-major X numpy reads without a copy
-    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x).T for x in (Mr, Cr, Gr, S, Sd, Jf, dJf, sing)],
-                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "Jf", "dJf", "singular"], {"cse": True})
+    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x).T for x in (Mr, Cr, Gr, S, Sd, Jt, Jtd, sing)],
+                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "J", "Jdot", "singular"], {"cse": True})
 
     # ---------------------------------------------------------------- RK4 step
     qs = ca.SX.sym("q", nq)
@@ -693,7 +717,7 @@ class BoundDynamics:
         self._ai = robot.actuated_are_independent
 
     def reduced_terms(self, q, v, check: bool = True) -> ReducedTerms:
-        Mr, Cr, Gr, S, Sd, Jf, dJf, sing = self.cd.terms_arrays(q, v)
+        Mr, Cr, Gr, S, Sd, Jf, dJf, sing = self.cd.terms_arrays(q, v)  # (Jf, dJf: J, Jdot of the task)
         r = self.robot
         if check and not sing < r.singular_cond:
             # the compiled measure (largest |S| entry, Frobenius condition number of M_r) is above the
@@ -709,23 +733,9 @@ class BoundDynamics:
                                    f"loses rank (|S| = {np.abs(S).max():.3g}, compiled backend)")
         return self._terms(q, v, Mr, Cr, Gr, S, Sd, Jf, dJf)
 
-    def _terms(self, q, v, Mr, Cr, Gr, S, Sd, Jf, dJf) -> ReducedTerms:
-        r = self.robot
-        Br = None if self._ai else S.T @ r.B
-        if not self._pose:
-            return ReducedTerms(Mr, Cr, Gr, None, None, S, Sd, Jf[:3], dJf[:3], B=Br)
-        d = r.data
-        pin.forwardKinematics(r.model, d, q)
-        rpy = pin.rpy.matrixToRpy((d.oMi[r.task_joint] * r.task_placement).rotation)
-        E = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL_WORLD_ALIGNED)
-        Ei = np.linalg.inv(E)
-        Jw = Jf[3:] @ S
-        rpyd = Ei @ (Jw @ v[r.idx_vi])
-        Ed = pin.rpy.computeRpyJacobianTimeDerivative(rpy, rpyd, pin.LOCAL_WORLD_ALIGNED)
-        Jt = np.vstack([Jf[:3] @ S, Ei @ Jw])
-        Jwd = dJf[3:] @ S + Jf[3:] @ Sd
-        Jtd = np.vstack([dJf[:3] @ S + Jf[:3] @ Sd, Ei @ (Jwd - Ed @ Ei @ Jw)])
-        return ReducedTerms(Mr, Cr, Gr, Jt, Jtd, S, Sd, B=Br)
+    def _terms(self, q, v, Mr, Cr, Gr, S, Sd, J, Jd) -> ReducedTerms:
+        Br = None if self._ai else S.T @ self.robot.B
+        return ReducedTerms(Mr, Cr, Gr, J, Jd, S, Sd, B=Br)
 
     def step(self, q, u, F, h, out=None):
         """:meth:`CompiledDynamics.step` with this robot's inertias (springs and limits: set on ``cd``)."""
