@@ -248,8 +248,10 @@ def main(argv=None):
         sts = states(robot, 10)
         ti = per_call(lambda q, v: robot.reduced_terms(q, v), sts, 200, 15)
         tc = per_call(lambda q, v: fast.reduced_terms(q, v), sts, 200, 15)
+        tb = per_call(lambda q, v: fast._fast.cd.terms_arrays(q, v), sts, 200, 15)  # the C call + output views
         emit({"robot": name, "row": "reduced_terms", "interpreted_us": ti[0], "compiled_us": tc[0],
-              "compiled_us_min": tc[1], "speedup": ti[0] / tc[0], "target_us": 20.0, "met": tc[0] <= 20.0})
+              "compiled_us_min": tc[1], "compiled_c_call_us": tb[0], "speedup": ti[0] / tc[0], "target_us": 20.0,
+              "met": tc[0] <= 20.0})
         emit({"robot": name, "row": "targets", "step_le_mujoco_euler": comp["us_per_step"] <= eul,
               "bare_step_le_mujoco_euler": bare <= eul})
         if name == "p2us" and a.abs_duration > 0:
@@ -270,7 +272,8 @@ def main(argv=None):
                   f"{'' if le is None else f'{le:.2g}':>11} {'' if dr is None else f'{dr:.2g}':>9}")
         elif r["row"] == "reduced_terms":
             print(f"{r['robot']:8} {'reduced_terms':14} {'interp / compiled':22} {r['interpreted_us']:9.1f} / "
-                  f"{r['compiled_us']:.1f} us (x{r['speedup']:.1f}, target 20 us: {'met' if r['met'] else 'NOT met'})")
+                  f"{r['compiled_us']:.1f} us (x{r['speedup']:.1f}, target 20 us: {'met' if r['met'] else 'NOT met'}; "
+                  f"C call {r['compiled_c_call_us']:.1f} us)")
         elif r["row"] == "compile":
             print(f"{r['robot']:8} {'compile':14} {'cold / cache hit':22} {r['cold_compile_s']:.1f} s / {r['cache_hit_s']:.3f} s")
         elif r["row"] == "abs_maneuver":
