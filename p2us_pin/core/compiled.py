@@ -127,7 +127,7 @@ def _joint_of_v(model, iv: int) -> int:
     raise IndexError(iv)
 
 
-def model_key(robot, stage_newton: int, final_newton: int) -> str:
+def model_key(robot, final_newton: int) -> str:
     """Hash of everything the generated code depends on (not the inertias)."""
     import casadi
 
@@ -135,7 +135,7 @@ def model_key(robot, stage_newton: int, final_newton: int) -> str:
 
     m = robot.model
     h = hashlib.sha256()
-    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|{stage_newton}|{final_newton}".encode())
+    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|0|{final_newton}".encode())
     h.update(f"{' '.join(CFLAGS)}|{_cpu()}".encode())
     h.update(np.asarray(m.gravity.linear, float).tobytes())
     h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
@@ -158,12 +158,12 @@ def model_key(robot, stage_newton: int, final_newton: int) -> str:
 class CompiledDynamics:
     """The compiled functions of one model tree (see the module docstring). Use :func:`compiled_for`."""
 
-    def __init__(self, robot, stage_newton: int = 0, final_newton: int = 1, folder: Path | None = None,
+    def __init__(self, robot, final_newton: int = 1, folder: Path | None = None,
                  compiler: str | None = None):
         import casadi as ca
 
-        self.stage_newton, self.final_newton = int(stage_newton), int(final_newton)
-        self.key = model_key(robot, self.stage_newton, self.final_newton)
+        self.final_newton = int(final_newton)
+        self.key = model_key(robot, self.final_newton)
         self.folder = Path(folder) if folder is not None else cache_dir() / self.key
         self.nq, self.nv, self.ni, self.na = robot.nq, robot.nv, robot.ni, robot.na
         self.idx_vi, self.idx_vd = robot.idx_vi.copy(), robot.idx_vd.copy()
@@ -188,7 +188,7 @@ class CompiledDynamics:
 
         if cc is None:
             raise RuntimeError("no C compiler")
-        f_terms, f_step = build_functions(robot, self.stage_newton, self.final_newton)
+        f_terms, f_step = build_functions(robot, self.final_newton)
         self.folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=self.folder) as tmp:
             cg = ca.CodeGenerator("gen.c", {"with_header": False})
@@ -331,7 +331,7 @@ def batch_stepper(robots) -> BatchStep:
     return BatchStep(lib, len(robots), [f.params for f in fasts], robots[0].idx_vi)
 
 
-def build_functions(robot, stage_newton: int = 0, final_newton: int = 1):
+def build_functions(robot, final_newton: int = 1):
     """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring)."""
     import casadi as ca
 
@@ -675,7 +675,7 @@ class BlockFactor:
         return X
 
 
-def compiled_for(robot, stage_newton: int = 0, final_newton: int = 1, quiet: bool = False):
+def compiled_for(robot, final_newton: int = 1, quiet: bool = False):
     """The :class:`CompiledDynamics` of ``robot`` (built or loaded from the cache), bound to its
     inertias; None, with a one-line warning, when the model is unsupported or no compiler works."""
     why = unsupported_reason(robot)
@@ -684,7 +684,7 @@ def compiled_for(robot, stage_newton: int = 0, final_newton: int = 1, quiet: boo
             warnings.warn(f"compiled backend unavailable for '{robot.name}' ({why}): using the interpreted dynamics",
                           RuntimeWarning, stacklevel=2)
         return None
-    key = model_key(robot, stage_newton, final_newton)
+    key = model_key(robot, final_newton)
     cd = _REGISTRY.get(key)
     if cd is None:
         lib = cache_dir() / key / "lib.so"
@@ -695,7 +695,7 @@ def compiled_for(robot, stage_newton: int = 0, final_newton: int = 1, quiet: boo
                               "interpreted dynamics", RuntimeWarning, stacklevel=2)
             return None
         try:
-            cd = CompiledDynamics(robot, stage_newton, final_newton, compiler=cc)
+            cd = CompiledDynamics(robot, final_newton, compiler=cc)
         except (RuntimeError, OSError) as exc:
             if not quiet:
                 warnings.warn(f"compiled backend unavailable ({' '.join(str(exc).split())}): using the interpreted "
