@@ -537,8 +537,8 @@ def build_functions(robot, final_newton: int = 1):
         dv[vd] = -fac.solve(rr)
         qq = T.integrate(qq, dv)
     R, t, _ = T.kinematics(qq)
-    res = ca.vertcat(*[T.point(R, t, e2.joint, e2.placement.translation) - T.point(R, t, e1.joint, e1.placement.translation)
-                       for e1, e2 in ends])
+    res = ca.vertcat(*[T.point(R, t, e2.joint, e2.placement.translation)
+                       - T.point(R, t, e1.joint, e1.placement.translation) for e1, e2 in ends])
     vf = ca.mtimes(Sf, uf)
     # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
     guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))

@@ -414,7 +414,6 @@ def simulate(
                 FS[:] = tau_a
                 if disturbance is not None:
                     FS += dd
-
                 q, v, res, viol = fast.step(q, v[ivi], FS, h, out=(Q[k + 1], V[k + 1]))
             elif integrator == "rk4":
                 RES[k] = res
@@ -470,8 +469,8 @@ def simulate(
     log = SimulationLog(
         T[:end], Q[:end], V[:end], Q[:end][:, iq], V[:end][:, ia], TAU[:end], DIST[:end], RES[:end],
         x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,
-        meta={"integrator": integrator, "backend": "compiled" if fast is not None else "interpreted", "dt": dt, "control_dt": dt * ctrl_every, "steps": end - 1,
-              "completed": failure is None},
+        meta={"integrator": integrator, "backend": "compiled" if fast is not None else "interpreted", "dt": dt,
+              "control_dt": dt * ctrl_every, "steps": end - 1, "completed": failure is None},
         xa=None if xa is None else XA[:end], command=None if xa is None else UC[:end],
     )
     _finalize(robot, log, spring)
