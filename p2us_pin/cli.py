@@ -108,7 +108,7 @@ def _run(args) -> int:
         dur = getattr(getattr(cfg, "simulation", None), "duration", None)
         print(f"scenario {cfg.scenario.name} ({cfg.scenario.kind}): {what}"
               f"{'' if dur is None else f'{dur:g} s '}({path})", file=sys.stderr)
-    res = execute(cfg, args.out, write=True, progress=not args.quiet)
+    res = execute(cfg, args.out, write=True, progress=not args.quiet, force=args.force)
     print(res.table if res.table else json.dumps(res.metrics, indent=2, default=str))
     print(f"\nresults: {res.out}")
     if res.failures:
@@ -118,33 +118,28 @@ def _run(args) -> int:
     return 0
 
 
-def _scene_inputs_from_results(res):
-    """(robot, logs, extras) to redraw a saved run."""
-    from .core.loading import load_robot
+def _scene_inputs_from_results(res, directory):
+    """(robot, logs, extras) to redraw a saved run, by the scenario kind that made it (refused otherwise)."""
+    from . import api  # noqa: F401  (registers the families)
+    from .core.redraw import scene_inputs
 
-    cfg = res.config
-    robot = load_robot(cfg.get("robot", {}).get("urdf", "p2us"))
-    ref = cfg.get("reference", {})
-    first = next(iter(res.logs.values()), None)
-    extras = {"obstacles": ref.get("obstacles", []), "dims": ref.get("dims", 3),
-              "title": cfg.get("scenario", {}).get("name", ""),
-              "reference": None if first is None or first.x_ref is None else first.x_ref[:, :3]}
-    return robot, res.logs, extras
+    return scene_inputs(res, directory)
 
 
 def _export(args) -> int:
-    from .core.files import ensure_dir, file_errors
+    from .core.files import atomic_write, ensure_dir
+    from .core.progress import busy
     from .core.results import load_results
     from .core.scene import scene_html
 
     res = load_results(args.results_dir)
-    robot, logs, extras = _scene_inputs_from_results(res)
+    robot, logs, extras = _scene_inputs_from_results(res, args.results_dir)
     fps = int(res.config.get("outputs", {}).get("scene_fps", 25)) if args.fps is None else args.fps
-    html = scene_html(robot, logs, extras, fps=fps)
     out = Path(args.out) if args.out else Path(args.results_dir) / "scene.html"
     ensure_dir(out.parent, "the folder of --out")
-    with file_errors(out, "write the scene"):
-        out.write_text(html)
+    with busy("writing the scene", not args.quiet):
+        html = scene_html(robot, logs, extras, fps=fps)
+    atomic_write(out, html, "the scene")
     print(f"{out} ({len(html) / 1e6:.2f} MB)")
     return 0
 
@@ -158,7 +153,7 @@ def _view(args) -> int:
     if target.is_dir():
         from .core.results import load_results
 
-        robot, logs, extras = _scene_inputs_from_results(load_results(target))
+        robot, logs, extras = _scene_inputs_from_results(load_results(target), target)
     else:
         from .api import load_config
         from .core.pipeline import execute
@@ -288,6 +283,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name)")
     pr.add_argument("--out", default=None, help="results folder (default <outputs.dir>/<scenario>-<timestamp>)")
     pr.add_argument("--quiet", action="store_true", help="no progress bars")
+    pr.add_argument("--force", action="store_true",
+                    help="replace the earlier results in --out (otherwise a non-empty --out is refused)")
     pr.set_defaults(func=_run)
 
     pv = sub.add_parser("view", help="live meshcat view of a scenario (simulated now) or of a results folder")
@@ -303,6 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--out", default=None, help="HTML file (default RESULTS_DIR/scene.html)")
     pe.add_argument("--fps", type=_number(int, 1, 120), default=None,
                     help="animation frame rate, 1..120 (default: the run's scene_fps)")
+    pe.add_argument("--quiet", action="store_true", help="no progress display")
     pe.set_defaults(func=_export)
 
     pp_ = sub.add_parser("plan", help="plan the reference trajectory of a scenario only")

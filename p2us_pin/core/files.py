@@ -115,3 +115,93 @@ def ensure_dir(path, what: str = "output folder") -> Path:
         if not os.access(p, os.W_OK | os.X_OK):
             raise OSError(13, "Permission denied (the folder is not writable)")
     return p
+
+
+# --------------------------------------------------------------------------------- atomic writes
+def atomic_write(path, data, what: str = "file") -> Path:
+    """Write ``data`` (str or bytes) to ``path`` atomically: a temporary file in the same folder,
+    then ``os.replace`` (a reader sees the old file or the new one, never half of one)."""
+    import tempfile
+
+    p = Path(path)
+    with file_errors(p, f"write {what}"):
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            os.replace(tmp, p)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+    return p
+
+
+#: files whose presence marks a folder as a p2us-pin results folder
+RESULTS_MARKERS = ("metrics.json", "config.toml")
+
+
+def is_results_folder(path) -> bool:
+    p = Path(path)
+    return p.is_dir() and any((p / m).is_file() for m in RESULTS_MARKERS)
+
+
+def check_out_folder(path, force: bool = False, option: str = "--out") -> Path:
+    """The results folder ``path`` may be (re)written: it does not exist, is empty, or (with ``force``)
+    is a results folder of an earlier run, whose files are then replaced as a whole (no stale files
+    are left). A non-empty folder without ``force``, or a folder of other files, is a
+    :class:`~p2us_pin.core.errors.FileError` (exit 2): results are never overwritten silently."""
+    p = Path(path)
+    with file_errors(p, "use the results folder"):
+        if not p.exists():
+            return p
+        if not p.is_dir():
+            raise FileError(f"{option} {show_path(p)}: it exists and is not a folder; choose another {option}")
+        if not any(p.iterdir()):
+            return p
+        if not is_results_folder(p):
+            raise FileError(f"{option} {show_path(p)}: the folder holds other files (it is not a results folder); "
+                            f"choose a new or empty {option} (nothing was written)")
+        if not force:
+            raise FileError(f"{option} {show_path(p)}: the folder holds the results of an earlier run; pass --force "
+                            f"to replace them (the whole folder), or choose another {option}")
+    return p
+
+
+class StagedFolder:
+    """A results folder written atomically: everything goes into a hidden sibling
+    ``.<name>.partial-<pid>``; :meth:`commit` swaps it in place of ``final`` (an earlier results
+    folder there is removed as a whole, so no stale file of an earlier run survives);
+    :meth:`discard` removes the staging folder."""
+
+    def __init__(self, final):
+        self.final = Path(final)
+        self.path = self.final.parent / f".{self.final.name}.partial-{os.getpid()}"
+
+    def create(self) -> Path:
+        import shutil
+
+        ensure_dir(self.final.parent, "the parent of the results folder")
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        return ensure_dir(self.path, "the results folder")
+
+    def commit(self) -> Path:
+        import shutil
+
+        with file_errors(self.final, "write the results folder"):
+            old = None
+            if self.final.exists():
+                old = self.final.parent / f".{self.final.name}.old-{os.getpid()}"
+                if old.exists():
+                    shutil.rmtree(old)
+                os.replace(self.final, old)
+            os.replace(self.path, self.final)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        return self.final
+
+    def discard(self) -> None:
+        import shutil
+
+        shutil.rmtree(self.path, ignore_errors=True)

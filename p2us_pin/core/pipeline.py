@@ -26,7 +26,8 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 from . import registry
-from .files import ensure_dir, file_errors
+from .files import StagedFolder, check_out_folder, file_errors
+from .provenance import add_provenance, write_provenance
 from .results import Results, jsonable
 
 
@@ -99,7 +100,7 @@ def default_out(name: str, parent: str | os.PathLike = "results") -> Path:
 
 
 def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = True, progress: bool = False,
-            executor=None) -> Results:
+            executor=None, force: bool = False) -> Results:
     """Run a validated scenario config: its kind's prepare, every spec through ``run_one``, finish,
     and (with ``write``) the results folder ``out`` (default ``<outputs.dir>/<name>-<timestamp>``).
 
@@ -111,20 +112,21 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
     """
     t0 = time.perf_counter()
     kind = registry.get_kind(cfg.scenario.kind)
-    created = None
+    stage = None
     if write:
         parent = getattr(getattr(cfg, "outputs", None), "dir", "results")
         with file_errors(parent if out is None else out, "create the results folder"):
             out = Path(out) if out is not None else default_out(cfg.scenario.name, parent)
-            created = out if not out.exists() else None
-        ensure_dir(out, "the results folder")
+        check_out_folder(out, force=force)  # an earlier run's folder is replaced only with force
+        stage = StagedFolder(out)
+        stage.create()
     try:
         prepared = kind.prepare(cfg, progress=progress)
         executor = executor or SerialExecutor()
         records = executor.map(run_one, prepared.specs, progress=progress)
-    except BaseException:  # nothing computed: do not leave an empty folder behind
-        if created is not None and created.is_dir() and not any(created.iterdir()):
-            created.rmdir()
+    except BaseException:  # nothing computed: leave nothing behind
+        if stage is not None:
+            stage.discard()
         raise
     records = sorted(records, key=lambda r: r["index"])
     for rec in records:
@@ -134,10 +136,18 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
                 rec["failure"] = f"{rec['label']}: non-finite metric {bad[0]} (the run produced NaN or inf)"
     results = kind.finish(cfg, prepared, records)
     results.metrics["wall_s"] = time.perf_counter() - t0
+    add_provenance(results.metrics, cfg)
     if write:
-        with file_errors(out, "write the results folder"):
-            kind.write(results, cfg, out, progress=progress)
-            results.out = out
+        try:
+            with file_errors(out, "write the results folder"):
+                kind.write(results, cfg, stage.path, progress=progress)
+                write_provenance(stage.path, results.metrics)
+            stage.commit()  # the folder appears (or replaces the earlier run's) only when complete
+        except BaseException:
+            stage.discard()
+            raise
+        results.out = out
+        with file_errors(out, "list the results folder"):
             results.files = sorted(p.name for p in out.iterdir() if p.is_file())
     return results
 

@@ -96,7 +96,10 @@ def jsonable(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(jsonable(data), indent=2) + "\n")
+    """``data`` as indented JSON, written atomically (NaN as null, inf as "inf")."""
+    from .files import atomic_write
+
+    atomic_write(Path(path), json.dumps(jsonable(data), indent=2) + "\n", Path(path).name)
 
 
 # ---------------------------------------------------------------------------------------------

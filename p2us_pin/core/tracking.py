@@ -378,6 +378,11 @@ class TrackingKind(ScenarioKind):
                        table=table or format_metrics(metrics_by), robot=prepared.context["nominal"],
                        extras=scene_extras(cfg, prepared.context["plan_result"].trajectory, prepared.context["plan"]))
 
+    def scene_inputs(self, res, directory):
+        from .redraw import tracking_scene_inputs
+
+        return tracking_scene_inputs(res, directory)
+
     def write(self, results: Results, cfg, out: Path, progress: bool = False) -> Path:
         from .outputs import write_tracking_results
 

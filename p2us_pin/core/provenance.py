@@ -1,0 +1,134 @@
+"""What every results folder records about where its numbers come from, whatever the family.
+
+:func:`add_provenance` adds to a run's metrics (before they are written):
+
+* ``kind`` / ``family`` — the scenario kind and its family (what ``export`` / ``view`` read back, so a
+  results folder is redrawn by the code that made it, never by a default);
+* ``provenance`` — package version, git commit of the source tree when it is a git checkout (and
+  whether it had uncommitted changes), Python, NumPy and Pinocchio versions, platform, the command line;
+* ``units`` — the unit of every metric key found in the metrics (:func:`units_table`);
+* ``diverged`` — the labels of the runs that diverged (their metrics cover a partial run).
+
+:func:`write_provenance` merges the same keys into a ``metrics.json`` a kind wrote itself.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+#: units of the metric keys the core and the families write (exact keys); suffix rules below
+UNITS = {
+    "rms": "m", "std": "m", "max": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2",
+    "rms_force": "N (or N m for revolute actuators)", "peak_force": "N (or N m)",
+    "mean_dforce": "N/s (or N m/s): mean |dF/dt|", "duration": "s", "wall_s": "s", "seed": "-",
+    "objective": "problem-specific cost", "iterations": "-", "build_s": "s", "step_length_m": "m", "step_time_s": "s",
+    "speed_mps": "m/s", "heel_strike_impulse_Ns": "N s", "peak_torques_Nm": "N m", "max_local_error": "state units",
+    "clearance": "m", "length": "m", "cost": "-", "collision": "m (penetration, 0 = none)",
+}
+#: key suffix -> unit (longest suffix first)
+SUFFIX_UNITS = (
+    ("_m_s", "m/s"), ("_mps", "m/s"), ("_rad_s", "rad/s"), ("_Nm", "N m"), ("_Ns", "N s"), ("_mm", "mm"),
+    ("_deg", "deg"), ("_rad", "rad"), ("_kg", "kg"), ("_Hz", "Hz"), ("_J", "J"), ("_W", "W"), ("_N", "N"),
+    ("_m", "m"), ("_s", "s"), ("_pct", "%"), ("_percent", "%"),
+)
+
+
+def unit_of(key: str) -> str | None:
+    """The unit of a metric key, or None when it is not known."""
+    if key in UNITS:
+        return UNITS[key]
+    for suf, u in SUFFIX_UNITS:
+        if key.endswith(suf):
+            return u
+    return None
+
+
+def _keys(obj, out: set) -> None:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out.add(str(k))
+            _keys(v, out)
+    elif isinstance(obj, list):
+        for v in obj[:50]:
+            _keys(v, out)
+
+
+def units_table(metrics: dict) -> dict[str, str]:
+    """``{key: unit}`` for every key of ``metrics`` (nested) whose unit is known."""
+    keys: set[str] = set()
+    _keys(metrics, keys)
+    return {k: u for k in sorted(keys) if (u := unit_of(k)) is not None}
+
+
+def git_commit(path: Path | None = None) -> dict | None:
+    """``{"commit", "dirty"}`` of the git checkout holding the package, or None (an installed wheel)."""
+    here = Path(path or Path(__file__).resolve().parents[2])
+    if not (here / ".git").exists():
+        return None
+    try:
+        sha = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5).stdout.strip()
+        if not sha:
+            return None
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip() != ""
+        return {"commit": sha, "dirty": dirty}
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def provenance() -> dict:
+    from .pipeline import package_version
+
+    out = {"package": "p2us-pin", "version": package_version(), "python": platform.python_version(),
+           "platform": platform.platform(), "machine": platform.machine(), "command": " ".join(sys.argv)}
+    for mod in ("numpy", "pinocchio", "scipy", "casadi"):
+        m = sys.modules.get(mod)
+        if m is not None:
+            out[mod] = str(getattr(m, "__version__", "?"))
+    g = git_commit()
+    if g is not None:
+        out["git"] = g
+    return out
+
+
+def add_provenance(metrics: dict, cfg) -> dict:
+    """Add ``kind``, ``family``, ``provenance``, ``units`` and ``diverged`` to a run's metrics (in place)."""
+    from . import registry
+
+    kind = cfg.scenario.kind
+    metrics.setdefault("kind", kind)
+    k = registry.SCENARIO_KINDS.get(kind)
+    metrics.setdefault("family", getattr(k, "family", ""))
+    metrics["provenance"] = provenance()
+    runs = metrics.get("runs", {}) if isinstance(metrics.get("runs"), dict) else {}
+    metrics["diverged"] = sorted(lab for lab, r in runs.items() if isinstance(r, dict) and r.get("failure"))
+    metrics["units"] = units_table(metrics)
+    return metrics
+
+
+PROVENANCE_KEYS = ("kind", "family", "provenance", "units", "diverged")
+
+
+def write_provenance(out: Path, metrics: dict) -> None:
+    """Merge the provenance keys into ``out/metrics.json`` when the kind's writer left them out."""
+    from .files import atomic_write
+    from .results import jsonable
+
+    p = Path(out) / "metrics.json"
+    if not p.is_file():
+        data = metrics
+    else:
+        data = json.loads(p.read_text(encoding="utf-8"))
+        if not isinstance(data, dict):
+            return
+        if all(k in data for k in PROVENANCE_KEYS):
+            return
+        for k in PROVENANCE_KEYS:
+            if k in metrics:
+                data.setdefault(k, metrics[k])
+    atomic_write(p, json.dumps(jsonable(data), indent=2) + "\n", "metrics.json")
