@@ -36,7 +36,8 @@ _LAZY = {
     "RunSpec": "p2us_pin.api",
 }
 _ERRORS = ("P2usError", "URDFError", "LoopError", "ActuationError", "InertiaError", "AssemblyError",
-           "UnreachableError", "SingularityError", "ConfigError", "SimulationDiverged")
+           "UnreachableError", "SingularityError", "ConfigError", "FileError", "SimulationDiverged", "QPSolveError",
+           "DesignError")
 for _e in _ERRORS:
     _LAZY[_e] = "p2us_pin.core.errors"
 

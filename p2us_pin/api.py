@@ -24,17 +24,18 @@ registry.load_entry_points()
 
 
 def run(config_or_path: Any, out: str | os.PathLike | None = None, *, progress: bool = False,
-        executor=None) -> Results:
+        executor=None, force: bool = False) -> Results:
     """Run a scenario and write its results folder; returns :class:`~p2us_pin.core.results.Results`.
 
     ``config_or_path``: a TOML path, a bundled config name (e.g. ``"p2us_maneuver1"``), a dict of
-    tables or a validated config. ``out``: the folder (default ``<outputs.dir>/<scenario>-<timestamp>``).
+    tables or a validated config. ``out``: the folder (default ``<outputs.dir>/<scenario>-<timestamp>``);
+    an ``out`` holding an earlier run is refused unless ``force`` (then it is replaced as a whole).
 
     Raises :class:`~p2us_pin.core.errors.SimulationDiverged` after writing everything if a run diverged
     (``exc.results`` holds the Results with the partial logs).
     """
     cfg = coerce_config(config_or_path)
-    results = execute(cfg, out, write=True, progress=progress, executor=executor)
+    results = execute(cfg, out, write=True, progress=progress, executor=executor, force=force)
     if results.failures:
         lab, msg = next(iter(results.failures.items()))
         msg = msg[len(lab) + 2:] if msg.startswith(f"{lab}: ") else msg
