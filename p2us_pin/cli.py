@@ -1,7 +1,8 @@
 """The ``p2us-pin`` command line. Every command is one call of the Python API (:mod:`p2us_pin.api`).
 
-Commands: ``run [CONFIG] [--out DIR]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``,
-``plan CONFIG``, ``info URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``.
+Commands: ``run [CONFIG]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``, ``plan CONFIG``,
+``info URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``; the options every command shares
+(``--quiet``, ``--json``, ``--out``/``--force``) are in :mod:`p2us_pin.cli_support`.
 Exit codes: 0 success, 2 bad input or a diverged simulation (one-line message on stderr, no
 traceback), 1 internal failure.
 """
@@ -91,7 +92,9 @@ def _config_arg(value: str | None) -> Path:
     if not p.exists() and bundled_config_path(value) is not None:
         return bundled_config_path(value)
     if not p.is_file():
-        raise ConfigError(f"config file not found: {value}")
+        from .core.config.base import read_toml
+
+        read_toml(p)  # the one "config file not found" message, with a did-you-mean on bundled names
     return p
 
 
@@ -102,20 +105,33 @@ def _run(args) -> int:
 
     path = _config_arg(args.config)
     cfg = api.validate_config(read_toml(path), source=path)
-    if not args.quiet:
+    if not args.quiet and not args.json:
         n = len(getattr(cfg, "controllers", []) or [])
         what = f"{n} controller(s), " if n else ""
         dur = getattr(getattr(cfg, "simulation", None), "duration", None)
         print(f"scenario {cfg.scenario.name} ({cfg.scenario.kind}): {what}"
               f"{'' if dur is None else f'{dur:g} s '}({path})", file=sys.stderr)
     res = execute(cfg, args.out, write=True, progress=not args.quiet, force=args.force)
-    print(res.table if res.table else json.dumps(res.metrics, indent=2, default=str))
-    print(f"\nresults: {res.out}")
+    _print_results(res, args)
     if res.failures:
         lab, msg = next(iter(res.failures.items()))
         msg = msg[len(lab) + 2:] if msg.startswith(f"{lab}: ") else msg
         raise SimulationDiverged(f"controller '{lab}': {msg} (partial logs saved in {res.out})")
     return 0
+
+
+def _print_results(res, args) -> None:
+    """The console summary of a results folder (its table, or its metrics as aligned lines) with the
+    diverged runs flagged; ``--json``: the metrics as JSON."""
+    from .cli_support import divergence_lines, summary_text
+
+    if getattr(args, "json", False):
+        print(json.dumps({"results": str(res.out), **res.metrics}, indent=2, default=str))
+        return
+    print(res.table if res.table else summary_text(res.metrics))
+    if res.failures:
+        print(divergence_lines(res.failures))
+    print(f"\nresults: {res.out}")
 
 
 def _scene_inputs_from_results(res, directory):
@@ -140,7 +156,10 @@ def _export(args) -> int:
     with busy("writing the scene", not args.quiet):
         html = scene_html(robot, logs, extras, fps=fps)
     atomic_write(out, html, "the scene")
-    print(f"{out} ({len(html) / 1e6:.2f} MB)")
+    if args.json:
+        print(json.dumps({"scene": str(out), "bytes": len(html.encode()), "fps": fps}))
+    else:
+        print(f"{out} ({len(html) / 1e6:.2f} MB)")
     return 0
 
 
@@ -179,11 +198,14 @@ def _view(args) -> int:
 
 def _tune(args) -> int:
     from .api import load_config, tune
-    from .core.files import ensure_dir, file_errors
+    from .core.files import ensure_dir
+
+    from .cli_support import out_folder
 
     cfg = load_config(_config_arg(args.config))
-    if args.out:  # checked before the search: an unusable folder must not cost its minutes
-        ensure_dir(args.out, "the --out folder")
+    # checked before the search: an unusable folder must not cost its minutes
+    out = out_folder(args.out, cfg.scenario.name, args.force, suffix=f"-tune-{args.controller}",
+                     parent=getattr(getattr(cfg, "outputs", None), "dir", "results"))
     bounds = {}
     for b in args.bound:
         try:
@@ -195,17 +217,22 @@ def _tune(args) -> int:
             raise ConfigError(f"--bound {b!r}: need 0 < LO < HI, finite (gains are searched in log scale)")
         bounds[name] = (lo, hi)
     try:
-        out = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
-                   hms=args.hms, iterations=args.iterations)
+        res = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
+                   hms=args.hms, iterations=args.iterations, progress=not args.quiet)
     except ValueError as exc:  # bad gain names or values reported by the controller registry
         if isinstance(exc, P2usError):
             raise
         raise ConfigError(str(exc)) from None
-    text = json.dumps(out, indent=2)
-    print(text)
-    if args.out:
-        with file_errors(Path(args.out) / "tuning.json", "write"):
-            (Path(args.out) / "tuning.json").write_text(text)
+    from .cli_support import summary_text
+    from .core.results import write_json
+
+    ensure_dir(out, "the --out folder")
+    write_json(out / "tuning.json", res)
+    if args.json:
+        print(json.dumps({"results": str(out), **res}, indent=2))
+    else:
+        print(summary_text({k: v for k, v in res.items() if k not in ("hsa", "bounds", "log_scale")}))
+        print(f"\nresults: {out / 'tuning.json'}")
     return 0
 
 
@@ -218,36 +245,47 @@ def _plan(args) -> int:
     cfg = load_config(_config_arg(args.config), check=False)
     if not hasattr(cfg, "reference"):
         raise ConfigError(f"plan: scenario kind '{cfg.scenario.kind}' has no [reference] to plan")
+    from .cli_support import out_folder
+    from .core.plots import plot_path
+    from .core.results import write_json
+
     nominal = load_robot(cfg.robot.urdf)
-    if args.out:  # checked before planning
-        ensure_dir(args.out, "the --out folder")
+    out = out_folder(args.out, cfg.scenario.name, args.force, suffix="-plan",  # checked before planning
+                     parent=getattr(getattr(cfg, "outputs", None), "dir", "results"))
     res, summary = plan(cfg, nominal, progress=not args.quiet)
+    ensure_dir(out, "the --out folder")
+    write_json(out / "plan.json", summary)
+    plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
+    if args.json:
+        print(json.dumps({"results": str(out), **summary}, indent=2, default=str))
+        return 0
+    units = {"cost": "", "length": " m", "collision": " m", "wall_s": " s"}
     print(f"reference  {cfg.reference.kind}, {cfg.reference.duration:g} s")
     for k in ("cost", "length", "collision", "wall_s"):
         if summary.get(k) is not None:
-            print(f"{k:<10} {summary[k]:.6g}")
-    print("points     " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
-    if args.out:
-        from .core.plots import plot_path
-        from .core.results import write_json
-
-        out = Path(args.out)
-        write_json(out / "plan.json", summary)
-        plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
-        print(f"written    {out / 'plan.json'}, {out / 'path.png'}")
+            print(f"{k:<10} {summary[k]:.6g}{units[k]}")
+    print("points [m] " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
+    print(f"\nresults: {out} (plan.json, path.png)")
     return 0
 
 
 def _optimize_gait(args) -> int:
-    from .families.walker import optimize_gait
+    """A gait file (path or bundled name; a file without [scenario] is a walker_gait named after it)
+    through the run pipeline: the same results folder, --out default, --force and solver.log."""
+    from . import api  # noqa: F401  (registers the families)
+    from .cli_support import out_folder
+    from .core.pipeline import execute
+    from .families.walker.optimize import load_gait_config
 
-    p = _config_arg(args.config)
-    if args.out:  # checked before the solve
-        from .core.files import ensure_dir
-
-        ensure_dir(args.out, "the --out folder")
-    out = optimize_gait(p, args.out)
-    print(json.dumps(out, indent=2, default=str))
+    cfg = load_gait_config(_config_arg(args.config))
+    out = out_folder(args.out, cfg.scenario.name, args.force, parent=cfg.outputs.dir)  # checked before the solve
+    if not args.quiet and not args.json:
+        print(f"gait {cfg.scenario.name} ({cfg.problem.model}, {cfg.collocation.method}): solving with IPOPT "
+              f"(its output goes to {out / 'solver.log'})", file=sys.stderr)
+    res = execute(cfg, out, write=True, progress=not args.quiet, force=args.force)
+    _print_results(res, args)
+    if res.failures:
+        raise P2usError(f"{next(iter(res.failures.values()))} (outputs saved in {res.out})")
     return 0
 
 
@@ -267,24 +305,28 @@ def _list(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Every subcommand: help on each argument, ``--quiet`` everywhere, ``--json`` wherever it prints
+    a result, ``--out`` (default under ``results/``) and ``--force`` wherever it writes a folder
+    (:func:`p2us_pin.cli_support.add_common`)."""
     from . import __version__
+    from .cli_support import add_common
 
-    p = _Parser(prog="p2us-pin", description=__doc__.splitlines()[0])
+    p = _Parser(prog="p2us-pin", description="Simulate, control and compare URDF robots (closed loops included) "
+                "with Pinocchio dynamics; every command is one call of the Python API (p2us_pin.api).",
+                epilog="bundled robots, configs, controllers and scenario kinds: p2us-pin list")
     p.add_argument("--version", action="version", version=f"p2us-pin {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     pi = sub.add_parser("info", help="print a model summary of a URDF (path or bundled name)")
-    pi.add_argument("urdf")
+    pi.add_argument("urdf", help="URDF path, bundled robot name (p2us, stewart, walker...) or example-robot-data:NAME")
     pi.add_argument("--samples", type=_number(int, 0, 100_000), default=200,
-                    help="random actuations for the workspace sample")
-    pi.add_argument("--json", action="store_true")
+                    help="random actuations for the workspace sample (seeded; 0: none)")
+    add_common(pi)
     pi.set_defaults(func=_info)
 
     pr = sub.add_parser("run", help="run a scenario (default: the bundled P2US maneuver 1, FL vs SM vs ABS)")
-    pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name)")
-    pr.add_argument("--out", default=None, help="results folder (default <outputs.dir>/<scenario>-<timestamp>)")
-    pr.add_argument("--quiet", action="store_true", help="no progress bars")
-    pr.add_argument("--force", action="store_true",
-                    help="replace the earlier results in --out (otherwise a non-empty --out is refused)")
+    pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name; default "
+                    "p2us_maneuver1)")
+    add_common(pr, out="results folder (default <outputs.dir>/<scenario>-<timestamp>, outputs.dir = results)")
     pr.set_defaults(func=_run)
 
     pv = sub.add_parser("view", help="live meshcat view of a scenario (simulated now) or of a results folder")
@@ -292,21 +334,20 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--hold", type=_number(float, 0.0, 1e7), default=None,
                     help="seconds to keep the viewer (default: until Ctrl-C)")
     pv.add_argument("--open", action="store_true", help="open the URL in the default browser")
-    pv.add_argument("--quiet", action="store_true")
+    add_common(pv, json=False)
     pv.set_defaults(func=_view)
 
     pe = sub.add_parser("export", help="write scene.html (self-contained animation) from a results folder")
-    pe.add_argument("results_dir")
-    pe.add_argument("--out", default=None, help="HTML file (default RESULTS_DIR/scene.html)")
+    pe.add_argument("results_dir", help="a folder written by `p2us-pin run` (its own kind and robot redraw it)")
+    pe.add_argument("--out", default=None, metavar="FILE", help="HTML file (default RESULTS_DIR/scene.html)")
     pe.add_argument("--fps", type=_number(int, 1, 120), default=None,
                     help="animation frame rate, 1..120 (default: the run's scene_fps)")
-    pe.add_argument("--quiet", action="store_true", help="no progress display")
+    add_common(pe)
     pe.set_defaults(func=_export)
 
     pp_ = sub.add_parser("plan", help="plan the reference trajectory of a scenario only")
-    pp_.add_argument("config")
-    pp_.add_argument("--out", default=None, help="folder for plan.json and path.png")
-    pp_.add_argument("--quiet", action="store_true")
+    pp_.add_argument("config", help="scenario TOML with a [reference] table (path or bundled name)")
+    add_common(pp_, out="folder for plan.json and path.png (default <outputs.dir>/<scenario>-plan-<timestamp>)")
     pp_.set_defaults(func=_plan)
 
     pt = sub.add_parser("tune", help="Harmony-Search one controller's gains on the paper's cost (eq. 52)")
@@ -319,14 +360,17 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--iterations", type=_number(int, 0, 1_000_000), default=105, help="improvisations")
     pt.add_argument("--bound", action="append", default=[], metavar="GAIN=LO:HI",
                     help="search box of one gain (repeatable; default: one decade around the config's gains)")
-    pt.add_argument("--out", default=None, help="write tuning.json here (a folder)")
+    add_common(pt, out="folder for tuning.json (default <outputs.dir>/<scenario>-tune-<label>-<timestamp>)")
     pt.set_defaults(func=_tune)
+
     pg = sub.add_parser("optimize-gait", help="optimise a walking gait (direct collocation, IPOPT)")
-    pg.add_argument("config", help="gait config (path or bundled name)")
-    pg.add_argument("--out", default=None, help="folder for gait.json, trajectory.npz, plots and scene")
+    pg.add_argument("config", help="gait config (path or bundled name, e.g. walker_gait, kelly5_hs25)")
+    add_common(pg, out="folder for gait.json, trajectory.npz, plots, scene and solver.log (default "
+               "<outputs.dir>/<scenario>-<timestamp>)")
     pg.set_defaults(func=_optimize_gait)
+
     pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
-    pl.add_argument("--json", action="store_true", help="machine-readable output")
+    add_common(pl)
     pl.set_defaults(func=_list)
     return p
 

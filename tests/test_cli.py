@@ -169,10 +169,10 @@ def test_walker_configs_run_through_the_pipeline(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(walk_run, "walk_from_config", fake_walk)
     cfg = tmp_path / "w.toml"
     cfg.write_text('[scenario]\nkind = "walker_walk"\nname = "w"\n[walk]\nsteps = 3\n')
-    assert main(["run", str(cfg), "--out", str(tmp_path / "w")]) == 0
+    assert main(["run", str(cfg), "--out", str(tmp_path / "w"), "--json"]) == 0
     assert seen["steps"] == 3
     out = capsys.readouterr().out
-    assert json.loads(out.split("\nresults:")[0])["steps"] == 3
+    assert json.loads(out)["steps"] == 3
     assert json.loads((tmp_path / "w" / "metrics.json").read_text())["steps"] == 3
     assert (tmp_path / "w" / "config.toml").is_file()
     # the walker's tables are on the shared config system: did-you-mean, exit 2
@@ -182,14 +182,20 @@ def test_walker_configs_run_through_the_pipeline(tmp_path, monkeypatch, capsys):
     assert "walk.stesp: unknown key; did you mean 'steps'?" in err and len(err.strip().splitlines()) == 1
 
 
-def test_optimize_gait_calls_the_walker(tmp_path, monkeypatch, capsys):
-    import p2us_pin.families.walker as walker
-
-    monkeypatch.setattr(walker, "optimize_gait", lambda c, o=None: {"config": c, "out": o, "cost": 1.5})
-    cfg = tmp_path / "g.toml"
-    cfg.write_text("[problem]\n")
-    assert main(["optimize-gait", str(cfg), "--out", str(tmp_path / "g")]) == 0
-    assert json.loads(capsys.readouterr().out)["cost"] == 1.5
+def test_optimize_gait_runs_the_pipeline_with_a_bundled_name(tmp_path, monkeypatch, capsys):
+    """A bundled gait name, the default --out under results/, the results layout and IPOPT's output in
+    solver.log (not on the console)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["optimize-gait", "kelly5_hs12", "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "Ipopt" not in printed and "objective" in printed and "results: " in printed
+    (out,) = (tmp_path / "results").iterdir()
+    names = {p.name for p in out.iterdir()}
+    assert {"gait.json", "metrics.json", "config.toml", "trajectory.npz", "solver.log"} <= names
+    assert "Ipopt" in (out / "solver.log").read_text()
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["kind"] == "walker_gait" and m["family"] == "walker" and m["units"]["step_length_m"] == "m"
+    assert main(["optimize-gait", "kelly5_hs12", "--out", str(out), "--json", "--quiet"]) == 2  # not replaced
     assert main(["optimize-gait", str(tmp_path / "missing.toml")]) == 2
 
 

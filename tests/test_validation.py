@@ -394,7 +394,8 @@ def test_truncated_time_series(tmp_path, results_dir):
 # ------------------------------------------------------------------ 6. tune goes through the validated config
 def test_tune_crashes_of_the_issue_are_gone(tmp_path):
     ok = write(tmp_path, scenario(controllers=[{"name": "PD"}]))
-    rc, out, err = call(["tune", str(ok), "--controller", "PD", "--hms", "2", "--iterations", "1", "--horizon", "0.02"])
+    rc, out, err = call(["tune", str(ok), "--controller", "PD", "--hms", "2", "--iterations", "1", "--horizon", "0.02",
+                         "--json"])
     assert rc == 0, err  # a spline scenario: was KeyError 'start'
     assert json.loads(out)["evaluations"] == 3
     rc, _, err = call(["tune", str(write(tmp_path, scenario(controllers=[{"name": "NOPE"}]), "a.toml")), "--controller",

@@ -152,11 +152,12 @@ def check_out_folder(path, force: bool = False, option: str = "--out") -> Path:
     are left). A non-empty folder without ``force``, or a folder of other files, is a
     :class:`~p2us_pin.core.errors.FileError` (exit 2): results are never overwritten silently."""
     p = Path(path)
-    with file_errors(p, "use the results folder"):
+    with file_errors(p, "create the results folder"):
         if not p.exists():
             return p
         if not p.is_dir():
-            raise FileError(f"{option} {show_path(p)}: it exists and is not a folder; choose another {option}")
+            raise FileError(f"cannot create the results folder {show_path(p)}: it exists and is not a folder; "
+                            f"choose another {option}")
         if not any(p.iterdir()):
             return p
         if not is_results_folder(p):
@@ -181,7 +182,10 @@ class StagedFolder:
     def create(self) -> Path:
         import shutil
 
-        ensure_dir(self.final.parent, "the parent of the results folder")
+        if not self.final.exists():  # a probe: the folder itself can be created (then made by commit)
+            ensure_dir(self.final, "the results folder")
+            with contextlib.suppress(OSError):
+                self.final.rmdir()
         if self.path.exists():
             shutil.rmtree(self.path)
         return ensure_dir(self.path, "the results folder")

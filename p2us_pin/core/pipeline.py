@@ -28,6 +28,7 @@ import numpy as np
 from . import registry
 from .files import StagedFolder, check_out_folder, file_errors
 from .provenance import add_provenance, write_provenance
+from .solverlog import solver_log
 from .results import Results, jsonable
 
 
@@ -120,10 +121,11 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
         check_out_folder(out, force=force)  # an earlier run's folder is replaced only with force
         stage = StagedFolder(out)
         stage.create()
-    try:
-        prepared = kind.prepare(cfg, progress=progress)
-        executor = executor or SerialExecutor()
-        records = executor.map(run_one, prepared.specs, progress=progress)
+    try:  # solver output (IPOPT) goes to <out>/solver.log, not to the console
+        with solver_log(None if stage is None else stage.path / "solver.log"):
+            prepared = kind.prepare(cfg, progress=progress)
+            executor = executor or SerialExecutor()
+            records = executor.map(run_one, prepared.specs, progress=progress)
     except BaseException:  # nothing computed: leave nothing behind
         if stage is not None:
             stage.discard()

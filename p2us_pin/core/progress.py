@@ -9,7 +9,9 @@ import threading
 @contextlib.contextmanager
 def busy(desc: str, enabled: bool = True):
     """A tqdm line with the elapsed time while the block runs (nothing when ``enabled`` is false)."""
-    if not enabled:
+    import sys
+
+    if not enabled or not getattr(sys.stderr, "isatty", lambda: False)():  # a display for a terminal only
         yield
         return
     from tqdm import tqdm

@@ -89,7 +89,8 @@ def tuning_problem(config, label: str, horizon: float | None = None) -> TuningPr
 
 
 def tune_gains(problem: TuningProblem, bounds: dict, *, fixed: dict | None = None, hsa: dict | None = None,
-               seed: int = 0, du_weight: float = 1e-4, log_scale=(), init=None) -> TuningResult:
+               seed: int = 0, du_weight: float = 1e-4, log_scale=(), init=None,
+               progress: bool = False) -> TuningResult:
     """Harmony-Search the gains of ``problem.controller`` inside ``bounds`` {gain: (lo, hi)}.
 
     ``log_scale``: names of gains searched in log10 (see the module doc); ``hsa`` bandwidths are
@@ -139,10 +140,18 @@ def tune_gains(problem: TuningProblem, bounds: dict, *, fixed: dict | None = Non
             return PENALTY, m
         return tuning_objective(m, du_weight), m
 
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=int(h["hms"]) + int(h["iterations"]), desc=f"tuning {controller}", unit="sim", leave=False)
+
     def f(x):
         val, m = evaluate(x)
         cache[tuple(np.round(x, 12))] = m
         evaluated.append((to_gains(x), float(val)))
+        if bar is not None:
+            bar.update(1)
         return val
 
     t0 = time.perf_counter()
@@ -154,6 +163,8 @@ def tune_gains(problem: TuningProblem, bounds: dict, *, fixed: dict | None = Non
     res = harmony_search(f, lo, hi, hms=int(h["hms"]), hmcr=float(h["hmcr"]), par=float(h["par"]),
                          bandwidth=bw, bandwidth_min=bw_min, iterations=int(h["iterations"]), seed=seed,
                          init=x0)
+    if bar is not None:
+        bar.close()
     m = cache.get(tuple(np.round(res.x, 12))) or {"itae": np.nan, "mean_dforce": np.nan}
     gains = to_gains(res.x)
     return TuningResult(gains, res.f, float(m["itae"]), float(m["mean_dforce"]), res.history, res.evaluations,
@@ -174,7 +185,7 @@ def default_bounds(gains: dict, fixed=("tau",), decades: float = 1.0) -> dict:
 
 def tune_scenario(config, label: str, *, bounds: dict | None = None, horizon: float = 3.0,
                   seed: int = 0, hms: int = 15, iterations: int = 105, du_weight: float = 1e-4,
-                  fixed=("tau",), start_from_config: bool = True) -> dict:
+                  fixed=("tau",), start_from_config: bool = True, progress: bool = False) -> dict:
     """Tune the controller ``label`` of a tracking scenario (a path, a bundled name, a dict or a config).
 
     The scenario's plant, reference and disturbance are used for the first ``horizon`` seconds;
@@ -200,7 +211,7 @@ def tune_scenario(config, label: str, *, bounds: dict | None = None, horizon: fl
     hsa = {"hms": hms, "iterations": iterations, "hmcr": 0.9, "par": 0.3, "bandwidth": 0.3, "bandwidth_min": 0.03}
     init = [{k: float(np.mean(gains[k])) for k in bounds}] if start_from_config else None
     r = tune_gains(problem, bounds, fixed=fixed_vals, hsa=hsa, seed=seed, du_weight=du_weight,
-                   log_scale=tuple(bounds), init=init)
+                   log_scale=tuple(bounds), init=init, progress=progress)
     return {"scenario": cfg.scenario.name, "controller": entry.name, "label": label,
             "horizon_s": horizon, "seed": seed, "hsa": hsa, "bounds": {k: list(v) for k, v in bounds.items()},
             "log_scale": list(r.log_scale), "du_weight": du_weight, "evaluations": r.evaluations,

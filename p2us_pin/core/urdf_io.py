@@ -154,7 +154,11 @@ def resolve_urdf(name_or_path: str | os.PathLike) -> tuple[Path, list[str]]:
         return path, [str(path.parent)]
     path = Path(s).expanduser()
     if not is_file(path, "read URDF"):
-        hint = f" (bundled robots: {', '.join(BUNDLED)})" if os.sep not in s and not s.endswith(".urdf") else ""
+        hint = ""
+        if os.sep not in s and not s.endswith(".urdf"):
+            from .config.base import did_you_mean
+
+            hint = f"{did_you_mean(s, BUNDLED)} (bundled robots: {', '.join(BUNDLED)})"
         raise URDFError(f"URDF file not found: {s}{hint}")
     return path.resolve(), [str(path.resolve().parent)]
 

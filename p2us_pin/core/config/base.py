@@ -34,7 +34,10 @@ class Strict(BaseModel):
 
 
 def did_you_mean(word: str, options) -> str:
-    close = difflib.get_close_matches(str(word), [str(o) for o in options], n=1, cutoff=0.5)
+    opts = [str(o) for o in options]
+    close = difflib.get_close_matches(str(word), opts, n=1, cutoff=0.5)
+    if not close and len(str(word)) >= 3:  # a part of a bundled name: "maneuver1" -> "p2us_maneuver1"
+        close = sorted((o for o in opts if str(word).lower() in o.lower()), key=len)[:1]
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
@@ -189,6 +192,10 @@ def read_toml(path: str | os.PathLike) -> dict:
         hint = ""
         if not p.suffix and bundled_config_path(str(path)) is not None:
             hint = f" (a bundled config of that name exists: {bundled_config_path(str(path))})"
+        elif len(p.parts) == 1:
+            from .bundled import list_bundled_configs
+
+            hint = did_you_mean(p.stem, list_bundled_configs()) + " (bundled configs: `p2us-pin list`)"
         raise ConfigError(f"config file not found: {show_path(path)}{hint}")
     with file_errors(p, "read config file"):
         with open(p, "rb") as fh:
