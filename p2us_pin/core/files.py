@@ -138,7 +138,7 @@ def atomic_write(path, data, what: str = "file") -> Path:
 
 
 #: files whose presence marks a folder as a p2us-pin results folder
-RESULTS_MARKERS = ("metrics.json", "config.toml")
+RESULTS_MARKERS = ("metrics.json", "config.toml", "plan.json", "tuning.json", "gait.json")
 
 
 def is_results_folder(path) -> bool:
