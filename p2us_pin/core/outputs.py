@@ -22,9 +22,28 @@ def write_config(out: Path, cfg) -> Path:
     asm = assumptions(cfg.source)
     if asm:
         header += "\nAssumptions of the source file:\n" + "\n".join(f"  {a.replace('`', '')}" for a in asm)
+    from .files import atomic_write
+
     p = Path(out) / "config.toml"
-    p.write_text(dumps_toml(cfg.to_dict(), header=header))
+    atomic_write(p, dumps_toml(with_default_gains(cfg.to_dict()), header=header), "config.toml")
     return p
+
+
+def with_default_gains(conf: dict) -> dict:
+    """The ``[[controllers]]`` entries with every gain written out: the class's defaults under the
+    file's own values (what the run used), so a re-run of config.toml does not depend on defaults."""
+    from ..controllers.registry import lookup
+
+    ctrls = conf.get("controllers")
+    if not isinstance(ctrls, list):
+        return conf
+    out = []
+    for c in ctrls:
+        cls = lookup(c.get("name", "")) if isinstance(c, dict) and isinstance(c.get("name"), str) else None
+        if cls is not None and isinstance(getattr(cls, "GAINS", None), dict) and isinstance(c.get("gains", {}), dict):
+            c = {**c, "gains": {**cls.GAINS, **c.get("gains", {})}}
+        out.append(c)
+    return {**conf, "controllers": out}
 
 
 def write_tracking_results(results: Results, cfg, out: Path, robot, progress: bool = False) -> Path:

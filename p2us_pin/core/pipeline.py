@@ -27,7 +27,7 @@ import numpy as np
 
 from . import registry
 from .files import StagedFolder, check_out_folder, file_errors
-from .provenance import add_provenance, write_provenance
+from .provenance import add_provenance, complete_layout
 from .solverlog import solver_log
 from .results import Results, jsonable
 
@@ -143,7 +143,7 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
         try:
             with file_errors(out, "write the results folder"):
                 kind.write(results, cfg, stage.path, progress=progress)
-                write_provenance(stage.path, results.metrics)
+                complete_layout(stage.path, results.metrics, cfg)
             stage.commit()  # the folder appears (or replaces the earlier run's) only when complete
         except BaseException:
             stage.discard()

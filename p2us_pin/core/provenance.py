@@ -132,3 +132,81 @@ def write_provenance(out: Path, metrics: dict) -> None:
             if k in metrics:
                 data.setdefault(k, metrics[k])
     atomic_write(p, json.dumps(jsonable(data), indent=2) + "\n", "metrics.json")
+
+
+# ------------------------------------------------------------------------------ one layout for all kinds
+def _cell(v) -> str:
+    import math
+
+    if isinstance(v, bool) or v is None:
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.6g}" if math.isfinite(v) else str(v)
+    if isinstance(v, (list, tuple)):
+        nums = [x for x in v if isinstance(x, (int, float)) and not isinstance(x, bool)]
+        if v and len(nums) == len(v):
+            return ", ".join(_cell(float(x)) for x in v) if len(v) <= 4 else \
+                f"{len(v)} values, {_cell(float(min(nums)))} .. {_cell(float(max(nums)))}"
+        return f"{len(v)} items"
+    return str(v).replace("|", "/")[:80]
+
+
+def metric_rows(metrics: dict, skip=("runs", "units", "provenance", "wall_s", "kind", "family", "diverged", "plan",
+                                     "study", "config")) -> list[tuple[str, str, str]]:
+    """(key, value, unit) of a metrics dict's scalars and short vectors (nested tables one level deep)."""
+    units = metrics.get("units", {}) or {}
+    rows = []
+    for k, v in metrics.items():
+        if k in skip:
+            continue
+        items = [(f"{k}.{k2}", k2, v2) for k2, v2 in v.items()] if isinstance(v, dict) else [(k, k, v)]
+        for key, leaf, val in items:
+            if isinstance(val, dict):
+                continue
+            rows.append((key, _cell(val), units.get(leaf, "")))
+    return rows
+
+
+def write_generic_report(out: Path, metrics: dict, cfg) -> Path:
+    """``report.md`` of a kind that writes none: conditions, provenance, every metric with its unit,
+    the diverged runs and the files of the folder."""
+    from .files import atomic_write
+
+    sc = cfg.scenario
+    pv = metrics.get("provenance", {})
+    L = [f"# {sc.name}", ""]
+    if getattr(sc, "description", ""):
+        L += [sc.description, ""]
+    g = pv.get("git") or {}
+    L += ["## Run", "", f"- scenario kind `{metrics.get('kind')}` (family {metrics.get('family') or '-'}); seed "
+          f"{getattr(sc, 'seed', '-')}; the resolved configuration is `config.toml`",
+          f"- p2us-pin {pv.get('version')}" + (f", commit {g['commit'][:12]}{' (modified)' if g.get('dirty') else ''}"
+                                                 if g else "") + f"; Python {pv.get('python')}; {pv.get('platform')}",
+          f"- wall time {_cell(metrics.get('wall_s'))} s", ""]
+    if metrics.get("diverged"):
+        L += ["## Diverged runs", ""]
+        for lab in metrics["diverged"]:
+            L.append(f"- **{lab}**: {metrics['runs'][lab].get('failure')} (its metrics cover the partial run)")
+        L.append("")
+    rows = metric_rows(metrics)
+    if rows:
+        L += ["## Metrics", "", "| metric | value | unit |", "|---|---|---|"]
+        L += [f"| {k} | {v} | {u} |" for k, v, u in rows]
+        L.append("")
+    files = sorted(p.name + ("/" if p.is_dir() else "") for p in Path(out).iterdir()
+                   if not p.name.startswith(".") and p.name != "report.md")
+    L += ["## Files", "", *[f"- `{f}`" for f in files], ""]
+    return atomic_write(Path(out) / "report.md", "\n".join(L), "report.md")
+
+
+def complete_layout(out: Path, metrics: dict, cfg) -> None:
+    """Every results folder holds config.toml, metrics.json and report.md, whatever wrote it."""
+    out = Path(out)
+    if not (out / "config.toml").is_file():
+        from .outputs import write_config
+
+        write_config(out, cfg)
+    write_provenance(out, metrics)
+    outputs = getattr(cfg, "outputs", None)
+    if not (out / "report.md").is_file() and getattr(outputs, "report", True):
+        write_generic_report(out, metrics, cfg)

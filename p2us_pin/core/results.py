@@ -238,6 +238,8 @@ def load_results(directory: str | Path) -> Results:
     config = _check_config(cpath, read_toml_text(cpath, "config.toml")) if is_file(cpath) else {}
     logs = {}
     for label, run in runs.items():
+        if isinstance(run, dict) and "file" not in run:  # a run whose record is not a SimulationLog (a gait,
+            continue                                     # a walk): its files are the kind's own
         name = run.get("file") if isinstance(run, dict) else None
         if not isinstance(name, str) or Path(name).name != name or not name:
             raise FileError(f"cannot read {show_path(mpath)}: runs.{label} names no time-series file in the folder; "

@@ -134,7 +134,28 @@ class WalkerWalkKind(ScenarioKind):
         out.mkdir(parents=True, exist_ok=True)
         write_config(out, cfg)
         write_walk_outputs(out, cfg, results.metrics, results.extras.get("walk_log"), results.extras.get("gait_files"))
+        write_walk_timeseries(out, results.extras.get("walk_log"))
         return out
+
+
+def write_walk_timeseries(out: Path, log: dict | None) -> Path | None:
+    """``timeseries_walk.npz``: the walk's record (every 5th plant tick and the last): ``t`` [s], ``q``
+    (floating base x, z [m], pitch [rad], then joint angles [rad]), ``tau`` [N m] and, per contact
+    point, ``force_<point>`` [N]; ``units`` names them."""
+    import numpy as np
+
+    recs = (log or {}).get("records")
+    if not recs:
+        return None
+    t = np.array([r[0] for r in recs], float)
+    arrays = {"t": t, "q": np.array([r[1] for r in recs], float), "tau": np.array([r[2] for r in recs], float)}
+    for p in recs[0][3]:
+        arrays[f"force_{p}"] = np.array([np.asarray(r[3][p], float) for r in recs])
+    units = ["t: s", "q: the model's configuration (Pinocchio order; m for base translations, rad for angles)",
+             "tau: N m"] + [f"force_{p}: N" for p in recs[0][3]]
+    path = Path(out) / "timeseries_walk.npz"
+    np.savez_compressed(path, units=np.array(units), **arrays)
+    return path
 
 
 registry.register_kind(WalkerGaitKind())
