@@ -26,9 +26,41 @@ def register(cls: type[Controller] | None = None, *, name: str | None = None):
 
 
 def lookup(name: str) -> type[Controller] | None:
-    """The class registered under ``name`` (case-insensitive), or None."""
+    """The class registered under ``name`` (case-insensitive), or None. A name ``"module:Class"`` (or
+    ``"module.Class"`` with a colon-free dotted path is not accepted: write the colon) is imported:
+    a user's own controller, a :class:`Controller` subclass taking ``(gains, na)``; a module or class
+    that cannot be found is a ValueError saying which."""
+    if ":" in str(name):
+        return import_controller(str(name))
     by_lower = {k.lower(): v for k, v in CONTROLLERS.items()}
     return by_lower.get(str(name).lower())
+
+
+def import_controller(path: str) -> type[Controller]:
+    """The class named by ``"package.module:Class"`` (registered under that path on first use)."""
+    import importlib
+
+    if path in CONTROLLERS:
+        return CONTROLLERS[path]
+    mod_name, _, cls_name = path.partition(":")
+    if not mod_name or not cls_name:
+        raise ValueError(f"'{path}': write a user controller as \"package.module:ClassName\"")
+    try:
+        mod = importlib.import_module(mod_name)
+    except ModuleNotFoundError as exc:
+        raise ValueError(f"cannot import module '{mod_name}' of '{path}' ({exc.msg}); put its folder next to the "
+                         "config file or on PYTHONPATH") from None
+    obj = mod
+    for part in cls_name.split("."):
+        obj = getattr(obj, part, None)
+        if obj is None:
+            raise ValueError(f"module '{mod_name}' has no '{cls_name}' (names there: "
+                             f"{', '.join(n for n in dir(mod) if not n.startswith('_'))[:200]})")
+    if not (isinstance(obj, type) and issubclass(obj, Controller)):
+        raise ValueError(f"'{path}' is not a Controller subclass (derive it from p2us_pin.controllers.base.Controller "
+                         "and implement compute(t, dt, state, terms, ref))")
+    CONTROLLERS[path] = obj
+    return obj
 
 
 def make_controller(name: str, gains: dict | None, na: int) -> Controller:
@@ -38,5 +70,6 @@ def make_controller(name: str, gains: dict | None, na: int) -> Controller:
     """
     cls = lookup(name)
     if cls is None:
-        raise ValueError(f"unknown controller '{name}'; available: {', '.join(CONTROLLERS)}")
+        raise ValueError(f"unknown controller '{name}'; available: {', '.join(c for c in CONTROLLERS if ':' not in c)} "
+                         "or a class of your own as \"package.module:ClassName\"")
     return cls(gains or {}, na)

@@ -22,6 +22,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Union
 
+import sys
+
 import numpy as np
 from pydantic import Field, create_model, model_validator
 
@@ -142,12 +144,55 @@ def build_disturbance(dist_cfg: DisturbanceSection, na: int):
         raise ConfigError(f"disturbance: {exc}") from None
 
 
+def gain_scale_warnings(nominal, ctrl, entry, index: int, control_dt: float, q=None) -> list[str]:
+    """Warnings for a joint-space PD-type law (gains ``kp``, ``kd``) whose gains do not suit the robot
+    at the home configuration: with M_jj the reduced inertia of joint j, the sampled loop is unstable
+    when kd / M_jj * control_dt > 2 (the damping alone overshoots in one period) or sqrt(kp / M_jj) *
+    control_dt > 1 (the natural frequency beyond the sampling rate), and the robot cannot be held
+    when kp is so small that gravity moves a joint by more than 0.1 rad (or m) with gravity
+    compensation off. The suggestion scales kp and kd to keep M_jj-relative bandwidth of 20 rad/s."""
+    gains = getattr(ctrl, "gains", None)
+    if not isinstance(gains, dict) or "kp" not in gains or "kd" not in gains:
+        return []
+    try:
+        q = nominal.q_home if q is None else q
+        t = nominal.reduced_terms(q, np.zeros(nominal.nv))
+        m = np.clip(np.diag(np.atleast_2d(t.M)), 1e-12, None)
+        G = np.abs(np.asarray(t.G, float).reshape(-1))
+    except Exception:  # a model without reduced terms at home: nothing to check
+        return []
+    kp = np.broadcast_to(np.asarray(gains["kp"], float), m.shape)
+    kd = np.broadcast_to(np.asarray(gains["kd"], float), m.shape)
+    grav = float(np.mean(gains.get("gravity", 1.0)))
+    names = list(getattr(nominal, "actuated_joints", [f"joint {j}" for j in range(len(m))]))
+    out = []
+    damp, freq = kd / m * control_dt, np.sqrt(kp / m) * control_dt
+    j = int(np.argmax(np.maximum(damp / 2, freq)))
+    if damp[j] > 2 or freq[j] > 1:
+        w = 20.0
+        fmt = lambda a: "[" + ", ".join(f"{x:.3g}" for x in a) + "]"  # noqa: E731
+        out.append(f"controllers[{index}] {entry.display}: gains kp = {kp[j]:.4g}, kd = {kd[j]:.4g} are too stiff for "
+                   f"joint '{names[j]}' (reduced inertia {m[j]:.3g} at home; kd/M*dt = {damp[j]:.3g} > 2 or "
+                   f"sqrt(kp/M)*dt = {freq[j]:.3g} > 1): the sampled loop diverges; per-joint gains scaled to the "
+                   f"inertias (20 rad/s, damping ratio 1): kp = {fmt(w * w * m)}, kd = {fmt(2 * w * m)}")
+    sag = np.where(kp > 0, (1.0 - grav) * G / np.maximum(kp, 1e-300), np.inf)
+    k = int(np.argmax(sag))
+    if sag[k] > 0.1:
+        out.append(f"controllers[{index}] {entry.display}: with gravity = {grav:g}, kp = {kp[k]:.4g} lets gravity "
+                   f"({G[k]:.3g}) move joint '{names[k]}' by {sag[k]:.3g} at t = 0: the PD cannot hold the robot; "
+                   f"raise kp or set gravity = 1")
+    return out
+
+
 def check_controllers(cfg) -> None:
     """Controller names against the registry, gain names against each class's ``GAINS``."""
     from ..controllers.registry import CONTROLLERS, lookup
 
     for i, c in enumerate(cfg.controllers):
-        cls = lookup(c.name)
+        try:
+            cls = lookup(c.name)
+        except ValueError as exc:  # a user controller "module:Class" that cannot be imported
+            raise ConfigError(f"controllers[{i}].name = {c.name!r}: {exc}") from None
         if cls is None:
             raise ConfigError(f"controllers[{i}].name = {c.name!r}: unknown controller{did_you_mean(c.name, CONTROLLERS)} "
                               f"(allowed: {', '.join(CONTROLLERS)})")
@@ -164,6 +209,8 @@ def check_reference(cfg, nominal) -> None:
     from .mobility import require_actuators
 
     require_actuators(nominal, "a tracking scenario")
+    if getattr(cfg.reference, "SPACE", "task") == "joint":  # checked by its planner (limits, assembly)
+        return
     if nominal.nx != 3:
         raise ConfigError(f"reference: task-space references are 3-D positions; robot '{nominal.name}' has a "
                           f"{nominal.nx}-D task space")
@@ -257,7 +304,7 @@ def build_scenario(config, uncertainty: float | None = None, uncertainty_seed: i
                    duration: float | None = None, plan_result=None) -> Scenario:
     """Build a :class:`Scenario` from a config (path, name, dict or validated config), with overrides."""
     from .config.loader import coerce_config
-    from .trajectory import actuated_reference
+    from .joint_reference import reference_of
 
     cfg = coerce_config(config)
     nominal = build_nominal(cfg)
@@ -267,7 +314,7 @@ def build_scenario(config, uncertainty: float | None = None, uncertainty_seed: i
     sim = sim_settings(cfg)
     if duration is not None:
         sim["duration"] = float(duration)
-    ref = actuated_reference(nominal, plan_result.trajectory, dt=sim["dt"], duration=sim["duration"])
+    ref = reference_of(nominal, plan_result.trajectory, dt=sim["dt"], duration=sim["duration"])
     ctrls = {c.display: build_controller(c, nominal.na, i) for i, c in enumerate(cfg.controllers)}
     return Scenario(name=cfg.scenario.name, nominal=nominal, plant=plant, factors=factors, plan=plan_result,
                     reference=ref, disturbance=build_disturbance(cfg.disturbance, nominal.na), controllers=ctrls,
@@ -286,6 +333,11 @@ class TrackingKind(ScenarioKind):
 
     def resolve(self, cfg, base):
         cfg.robot.urdf = resolve_urdf(cfg.robot.urdf, base)
+        if base is not None and any(":" in c.name for c in cfg.controllers):
+            # a user controller "module:Class" is looked for next to the config file first
+
+            if str(base) not in sys.path:
+                sys.path.insert(0, str(base))
         hsa = getattr(cfg.reference, "hsa", None)
         if hsa is not None and getattr(hsa, "seed", 0) is None:  # record the seed actually used
             hsa.seed = cfg.scenario.seed
@@ -302,8 +354,10 @@ class TrackingKind(ScenarioKind):
         nominal = build_nominal(cfg)
         check_reference(cfg, nominal)
         check_run_size(cfg, nominal)
+        warnings = []
         for i, c in enumerate(cfg.controllers):  # bad gains are reported before anything runs
-            build_controller(c, nominal.na, i)
+            ctrl = build_controller(c, nominal.na, i)
+            warnings += gain_scale_warnings(nominal, ctrl, c, i, cfg.simulation.control_dt)
         build_disturbance(cfg.disturbance, nominal.na)
         plan_res, summary = plan(cfg, nominal, progress)
         require_feasible(plan_res, cfg.reference.kind)  # an infeasible path is rejected before any run
@@ -322,11 +376,14 @@ class TrackingKind(ScenarioKind):
                                               "plant": {"uncertainty": float(lv), "uncertainty_seed": int(sd)}},
                                              plugins, len(specs)))
         _, factors = build_plant(nominal, cfg.robot)
-        return Prepared(specs, {"nominal": nominal, "plan": summary, "plan_result": plan_res, "factors": factors})
+        for w in warnings:
+            print(f"warning: {w}", file=sys.stderr)
+        return Prepared(specs, {"nominal": nominal, "plan": summary, "plan_result": plan_res, "factors": factors,
+                                "warnings": warnings})
 
     # -- one run
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
-        from .trajectory import TaskTrajectory, actuated_reference
+        from .joint_reference import reference_of, trajectory_of
 
         cfg = self.config_model.model_validate(spec.config)
         r = spec.run
@@ -336,8 +393,8 @@ class TrackingKind(ScenarioKind):
         sim = sim_settings(cfg)
         if "duration" in r:  # a shorter horizon (tuning)
             sim["duration"] = float(r["duration"])
-        traj = TaskTrajectory(r["trajectory"]["points"], r["trajectory"]["times"])
-        ref_fn = actuated_reference(nominal, traj, dt=cfg.simulation.dt, duration=sim["duration"])
+        traj = trajectory_of(cfg.reference, r["trajectory"]["points"], r["trajectory"]["times"], nominal)
+        ref_fn = reference_of(nominal, traj, dt=cfg.simulation.dt, duration=sim["duration"])
         i = int(r["controller"])
         entry = cfg.controllers[i]
         ctrl = build_controller(entry, nominal.na, i, r.get("gains"))
@@ -372,6 +429,8 @@ class TrackingKind(ScenarioKind):
                    "plan": prepared.context["plan"], "wall_s": None}
         if cfg.comparison is not None:
             metrics["comparison"] = {"source": cfg.comparison.source, "case": cfg.comparison.case}
+        if prepared.context.get("warnings"):
+            metrics["warnings"] = list(prepared.context["warnings"])
         if sweep is not None:
             metrics["sweep"] = sweep
         return Results(config=cfg.to_dict(), metrics=metrics, logs=logs, out=None,
@@ -444,3 +503,4 @@ def format_metrics(metrics_by: dict[str, dict]) -> str:
 
 
 registry.register_kind(TrackingKind())
+from . import joint_reference as _joint_reference  # noqa: E402,F401  (registers reference kind "joint")

@@ -99,9 +99,12 @@ def check_keys(model: type[BaseModel], raw: Any, loc: tuple = ()) -> None:
     if not isinstance(raw, dict):
         return
     fields = {k: f for k, f in model.model_fields.items() if not (f.exclude is True)}
+    extra = tuple(getattr(model, "EXTRA_KEYS", ()))  # keys a model maps onto its fields (e.g. "class")
     for key, val in raw.items():
+        if key in extra:
+            continue
         if key not in fields:
-            allowed = ", ".join(fields)
+            allowed = ", ".join((*fields, *extra))
             raise ConfigError(f"{fmt_path(loc + (key,))}: unknown key{did_you_mean(key, fields)} "
                               f"(allowed in {fmt_path(loc) if loc else 'the top level'}: {allowed})")
         ann = fields[key].annotation

@@ -9,7 +9,7 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
 from pydantic import Field, field_validator, model_validator
 
@@ -59,6 +59,21 @@ class ControllerSection(Strict):
     name: str
     label: str | None = None
     gains: dict[str, Union[float, list[float]]] = Field(default_factory=dict)
+    #: ``class = "package.module:ClassName"``: a user's controller (stored as ``name``)
+    EXTRA_KEYS: ClassVar[tuple] = ("class",)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _class_key(cls, data):
+        """``class = "package.module:ClassName"`` (a user's controller): the import path becomes ``name``;
+        a ``name`` given as well becomes the label."""
+        if isinstance(data, dict) and "class" in data:
+            data = dict(data)
+            path = data.pop("class")
+            if "name" in data and data["name"] != path and not data.get("label"):
+                data["label"] = data["name"]
+            data["name"] = path
+        return data
 
     @property
     def display(self) -> str:
