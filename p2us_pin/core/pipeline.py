@@ -137,6 +137,10 @@ def execute(cfg: Any, out: str | os.PathLike | None = None, *, write: bool = Tru
             if bad:
                 rec["failure"] = f"{rec['label']}: non-finite metric {bad[0]} (the run produced NaN or inf)"
     results = kind.finish(cfg, prepared, records)
+    if isinstance(results.config, dict):  # what config.toml holds: every gain written out
+        from .outputs import with_default_gains
+
+        results.config = with_default_gains(results.config)
     results.metrics["wall_s"] = time.perf_counter() - t0
     add_provenance(results.metrics, cfg)
     if write:
