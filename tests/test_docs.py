@@ -114,3 +114,13 @@ def test_docs_name_only_modules_that_exist(doc):
                            doc.read_text()))
     gone = sorted(f for f in files if not ((ROOT / f).exists() or (ROOT / "p2us_pin" / f).exists()))
     assert not gone, f"{doc.name} names files that do not exist: {gone}"
+
+
+def test_the_gain_defaults_table_in_configs_md_is_current():
+    """docs/configs.md's controller table is what the code registers (python -m p2us_pin.core.gain_table --write)."""
+    from p2us_pin.controllers.registry import lookup
+    from p2us_pin.core.gain_table import block
+
+    text = (ROOT / "docs" / "configs.md").read_text()
+    assert block() in text, "docs/configs.md is stale: run python -m p2us_pin.core.gain_table --write"
+    assert f"`kp = {lookup('PD').GAINS['kp']:g}`" in block()
