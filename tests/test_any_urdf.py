@@ -97,3 +97,26 @@ def test_a_pd_too_stiff_for_the_arm_is_warned_about(tmp_path, capsys):
                                        0.1)))
     assert main(["run", str(cfg), "--out", str(tmp_path / "pd2"), "--quiet"]) == 0  # the suggestion holds the arm
     assert "warning" not in capsys.readouterr().err
+
+
+def test_task_space_spline_on_an_arm_through_the_numeric_ik(tmp_path):
+    """A 3-D task-space spline (no dims, start or goal given) on the UR5, which has no closed-form IK:
+    the numeric IK gives qa_ref whose forward kinematics (Pinocchio, directly) is x_ref at every
+    sample, and a computed-torque law tracks it."""
+    import pinocchio as pin
+
+    import p2us_pin as pp
+
+    raw = scenario("example-robot-data:ur5", UR5, USER, 0.3)
+    raw["reference"] = {"kind": "spline", "points": [[0.4, 0.2, 0.3], [0.45, 0.15, 0.35]], "duration": 0.3}
+    res = pp.run(raw, out=tmp_path / "t")
+    assert res.config["reference"]["dims"] == 3
+    log = res.logs["CT"]
+    assert res.metrics["controllers"]["CT"]["rms"] < 1e-4
+    r = pp.load_robot("example-robot-data:ur5")
+    data = r.model.createData()
+    fid = r.model.getFrameId(r.task_link)
+    for k in (0, len(log.t) // 2, len(log.t) - 1):
+        pin.framesForwardKinematics(r.model, data, r.assemble(log.qa_ref[k]))
+        assert np.allclose(data.oMf[fid].translation, log.x_ref[k, :3], atol=1e-8), k
+    assert np.allclose(log.x_ref[-1, :3], [0.45, 0.15, 0.35], atol=1e-12)

@@ -100,6 +100,8 @@ class SplineReference(ReferenceBase):
         if abs(self.times[-1] - self.duration) > 1e-12:
             raise ValueError(f"times[-1] = {self.times[-1]} must equal duration = {self.duration}")
         self.start, self.goal = list(self.points[0]), list(self.points[-1])
+        if "dims" not in self.model_fields_set and abs(self.start[2] - self.goal[2]) > 1e-12:
+            self.dims = 3  # a 3-D spline: its obstacles are spheres (dims = 2 is for a horizontal path)
         return self
 
 

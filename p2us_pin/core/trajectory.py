@@ -79,8 +79,10 @@ def actuated_kinematics(robot, X, Xd, Xdd, h: float = 1e-6):
     with s = 1e-4 m, so the truncation error is O(s^2)).
     """
     lim = robot.limbs()
-    if lim is None:
-        raise UnreachableError(f"robot '{robot.name}' has no closed-form limb IK: actuated_reference needs one")
+    if lim is None:  # no closed form: the numeric IK, warm-started along the path
+        from .numeric_ik import numeric_actuated_kinematics
+
+        return numeric_actuated_kinematics(robot, X, Xd, Xdd)
     X, Xd, Xdd = (np.atleast_2d(np.asarray(a, float)) for a in (X, Xd, Xdd))
     n, nx = X.shape
     qa = lim.inverse_kinematics_batch(X)

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import P2usError
 from .robot import Robot
 
 #: peak float64 values :func:`workspace_check` allocates per checked pose (an upper estimate for up to
@@ -31,24 +30,24 @@ def workspace_check(robot: Robot, X: np.ndarray, cond_max: float = 50.0, h: floa
     Uses the closed-form limb IK (vectorised; the inverse Jacobian by central differences).
     """
     lim = robot.limbs()
-    if lim is None:
-        raise P2usError(
-            f"workspace_check needs a closed-form limb IK and robot '{robot.name}' has none "
-            "(recognised limbs: slider + rod, extensible leg); check poses one by one with full_inverse_kinematics"
-        )
     X = np.atleast_2d(np.asarray(X, float))
     N = len(X)
-    qa = lim.inverse_kinematics_batch(X)
-    Ji = np.empty((N, robot.na, robot.nx))
-    for k in range(robot.nx):
-        dX = np.zeros(robot.nx)
-        dX[k] = h
-        Ji[:, :, k] = (lim.inverse_kinematics_batch(X + dX) - lim.inverse_kinematics_batch(X - dX)) / (2 * h)
-    finite = np.all(np.isfinite(Ji), axis=(1, 2)) & np.all(np.isfinite(qa), axis=1)
-    cond = np.full(N, np.inf)
-    if finite.any():
-        sv = np.linalg.svd(Ji[finite], compute_uv=False)
-        cond[finite] = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    if lim is None:  # no closed form (a serial arm, any URDF): the numeric IK along the rows
+        from .numeric_ik import numeric_workspace
+
+        qa, cond, finite = numeric_workspace(robot, X)
+    else:
+        qa = lim.inverse_kinematics_batch(X)
+        Ji = np.empty((N, robot.na, robot.nx))
+        for k in range(robot.nx):
+            dX = np.zeros(robot.nx)
+            dX[k] = h
+            Ji[:, :, k] = (lim.inverse_kinematics_batch(X + dX) - lim.inverse_kinematics_batch(X - dX)) / (2 * h)
+        finite = np.all(np.isfinite(Ji), axis=(1, 2)) & np.all(np.isfinite(qa), axis=1)
+        cond = np.full(N, np.inf)
+        if finite.any():
+            sv = np.linalg.svd(Ji[finite], compute_uv=False)
+            cond[finite] = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
     inside = np.all((qa >= robot.qa_lower) & (qa <= robot.qa_upper), axis=1)
     ok = finite & inside & (cond < cond_max)
     reason = []
