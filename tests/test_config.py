@@ -183,6 +183,11 @@ def test_documented_examples_validate():
     import re
 
     blocks = re.findall(r"```toml\n(.*?)```", (ROOT / "docs" / "configs.md").read_text(), re.S)
+    (joint,) = [b for b in blocks if 'kind = "joint"' in b]  # any URDF: validated with the tests' user class
+    blocks.remove(joint)
+    raw = tomllib.loads(joint.replace("my_controllers:", "user_controllers:"))
+    arm = validate_config({"scenario": {"name": "arm"}, **raw})
+    assert arm.reference.kind == "joint" and arm.controllers[0].name == "user_controllers:ComputedTorque"
     assert len(blocks) == 5
     main = tomllib.loads(blocks[0])
     cfg = validate_config(main)
