@@ -32,7 +32,7 @@ def shoot(scene: Path, out: Path, t: float = 0.0, size=(800, 500)) -> Path:
         finally:
             ctx.close()
     img = Image.open(io.BytesIO(png)).convert("RGB")
-    img = img.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    img = img.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
     img.save(out, optimize=True)
     return out
 

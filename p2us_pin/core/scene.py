@@ -176,7 +176,85 @@ def _extras(extras) -> dict:
     e.setdefault("overlay", False)
     e.setdefault("lines", [])
     e.setdefault("trail", "full")
+    e.setdefault("follow", False)
+    e.setdefault("title", "")
     return e
+
+
+def rails(robot) -> list[tuple[np.ndarray, np.ndarray]]:
+    """World end points (at the lower and upper limit) of every actuated prismatic joint mounted on the
+    fixed base: the rails its slider runs on (drawn so that sliders do not float)."""
+    m = robot.model
+    d = m.createData()
+    q0 = robot.q_home
+    pin.forwardKinematics(m, d, q0)
+    out = []
+    for k, name in enumerate(getattr(robot, "actuated_joints", [])):
+        if not m.existJointName(name):
+            continue
+        j = m.getJointId(name)
+        if "Prismatic" not in m.joints[j].shortname() and not m.joints[j].shortname().startswith("JointModelP"):
+            continue
+        if m.parents[j] != 0:  # a slider on a moving body: no fixed rail
+            continue
+        S = np.asarray(d.joints[j].S, float).reshape(-1)
+        axis = d.oMi[j].rotation @ S[:3]
+        lo, hi = float(robot.qa_lower[k]), float(robot.qa_upper[k])
+        if not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo:
+            continue
+        qj = float(q0[m.joints[j].idx_q])
+        o = d.oMi[j].translation
+        out.append((o + (lo - qj) * axis, o + (hi - qj) * axis))
+    return out
+
+
+def _draw_base(node, robot) -> None:
+    """Rails (thin grey cylinders) of the base-mounted sliders and, with three or more, a translucent
+    base plate through their upper ends."""
+    import meshcat.geometry as mg
+    import meshcat.transformations as mt
+
+    R = rails(robot)
+    tops = []
+    for i, (a, b) in enumerate(R):
+        v = b - a
+        L = float(np.linalg.norm(v))
+        if L <= 0:
+            continue
+        y = v / L  # meshcat cylinders run along their local y
+        x = np.cross(y, [0.0, 0.0, 1.0]) if abs(y[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+        x /= np.linalg.norm(x)
+        T = np.eye(4)
+        T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, np.cross(x, y), 0.5 * (a + b)
+        node[f"rail{i}"].set_object(mg.Cylinder(L, 0.004), mg.MeshLambertMaterial(color=0x888888))
+        node[f"rail{i}"].set_transform(T)
+        tops.append(a if a[2] >= b[2] else b)
+    if len(tops) >= 3:
+        P = np.array(tops)
+        c = P.mean(axis=0)
+        r = float(np.max(np.linalg.norm(P[:, :2] - c[:2], axis=1))) + 0.03
+        node["plate"].set_object(mg.Cylinder(0.008, r), mg.MeshLambertMaterial(color=0x9AA3AD, opacity=0.25,
+                                                                               transparent=True))
+        node["plate"].set_transform(mt.translation_matrix([c[0], c[1], float(P[:, 2].max()) + 0.004]) @ _CYL_FIX)
+
+
+def overlay_html(labels: list[str], colors: list[int], title: str = "", duration: float = 0.0) -> str:
+    """A fixed HTML overlay for the static page: the title, one colour swatch per run (the trace
+    colour, in the order the copies stand from left to right on screen) and the animation time."""
+    import html as _h
+
+    items = "".join(f'<div><span style="display:inline-block;width:12px;height:12px;margin-right:6px;'
+                    f'background:#{c:06x};vertical-align:middle"></span>{_h.escape(str(lab))}</div>'
+                    for lab, c in zip(labels, colors))
+    head = f'<div style="font-weight:bold;margin-bottom:4px">{_h.escape(title)}</div>' if title else ""
+    order = '<div style="color:#555;margin-top:2px">left to right</div>' if len(labels) > 1 else ""
+    return ('<div id="p2us-overlay" style="position:fixed;left:10px;top:10px;z-index:10;font:13px/1.35 sans-serif;'
+            'background:rgba(255,255,255,0.85);padding:6px 9px;border-radius:4px;pointer-events:none">'
+            f'{head}{items}{order}<div id="p2us-time" style="font-family:monospace;margin-top:4px">t = 0.00 s</div>'
+            '</div><script>(function(){var el=document.getElementById("p2us-time");function tick(){'
+            'var a=window.viewer&&window.viewer.animator;if(a&&a.actions&&a.actions.length){'
+            f'el.textContent="t = "+a.actions[0].time.toFixed(2)+" s / {duration:.2f} s";}}'
+            'requestAnimationFrame(tick);}tick();})();</script>')
 
 
 #: chunks of a growing trail (each appears when the robot reaches its first sample)
@@ -205,6 +283,7 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
     ex = _extras(extras)
     gm, visuals = robot_visuals(robot)
     spacing = 0.0 if ex["overlay"] else (spacing or footprint(robot, gm))
+    ex["_spacing"] = spacing
     labels = list(logs) or [robot.name]
     n = len(labels)
     for label, lg in logs.items():  # a log of another robot (or a corrupted one) cannot be drawn
@@ -231,6 +310,8 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
         grp.set_transform(mt.translation_matrix(offset))
         color = PALETTE[k % len(PALETTE)]
         log = logs.get(label)
+        if not ex["overlay"] or k == 0:
+            _draw_base(grp["base"], robot)
         # ---- robot geometry
         q_first = log.q[0] if log is not None and len(log.q) else robot.q_home
         P0 = _placements(robot, gm, q_first)
@@ -267,7 +348,60 @@ def populate(vis, robot, logs: dict, extras: dict | None = None, fps: int = 25, 
                         frame[vi.name].set_transform(Ps[vi.index] @ vi.fix)
     first = next((lg for lg in logs.values() if len(lg.q)), None)
     _camera(vis, spacing, n, robot, gm, None if first is None else np.asarray(first.q[0], float), ex["view"])
+    _grid_under(vis, robot, gm, logs, ex)
+    if ex["follow"] and first is not None and len(first.t) > 1:
+        _follow(vis, anim, first, times, ex["view"])
     return anim
+
+
+def _grid_under(vis, robot, gm, logs: dict, ex: dict) -> None:
+    """A floor grid (0.1 m squares) just below the lowest point of the robots and their traces, so a
+    hanging robot is not cut by meshcat's grid at z = 0 (kept as is when a ground is drawn: it is the
+    ground's own grid)."""
+    if ex["ground"]:
+        return
+    zs = [T[2, 3] for lg in list(logs.values())[:1] for T in _placements(robot, gm, np.asarray(lg.q[0], float))] \
+        if logs and len(next(iter(logs.values())).q) else [T[2, 3] for T in _placements(robot, gm, robot.q_home)]
+    for lg in logs.values():
+        X = np.asarray(getattr(lg, "x", np.zeros((0, 3))), float)
+        if X.ndim == 2 and X.shape[1] >= 3 and len(X):
+            zs.append(float(np.nanmin(X[:, 2])))
+    import meshcat.geometry as mg
+
+    z = float(np.nanmin(zs)) - 0.05 if zs else 0.0
+    vis["/Grid"].set_property("visible", False)
+    # our own floor grid, 0.1 m squares, under the row of copies (meshcat's sits at z = 0, above a
+    # hanging robot)
+    n = len(logs) or 1
+    spacing = ex.get("_spacing", 0.0)
+    P = np.array([T[:3, 3] for T in _placements(robot, gm, robot.q_home)]).reshape(-1, 3)
+    half = float(np.ptp(P[:, :2], axis=0).max()) / 2 + 0.3 if len(P) else 0.5
+    cx, cy = (P[:, 0].min() + P[:, 0].max()) / 2 if len(P) else 0.0, 0.0
+    hy = half + (n - 1) * spacing / 2
+    step = 0.1
+    xs = cx + np.arange(-np.ceil(half / step), np.ceil(half / step) + 1) * step
+    ys = cy + np.arange(-np.ceil(hy / step), np.ceil(hy / step) + 1) * step
+    seg: list = []
+    for x in xs:
+        seg += [[x, ys[0], z], [x, ys[-1], z]]
+    for y in ys:
+        seg += [[xs[0], y, z], [xs[-1], y, z]]
+    S = np.array(seg, np.float32).T
+    vis["robots"]["floor_grid"].set_object(mg.LineSegments(mg.PointsGeometry(S),
+                                                           mg.LineBasicMaterial(color=0xB0B4BA, linewidth=1)))
+
+
+def _follow(vis, anim, log, times: np.ndarray, view) -> None:
+    """Animate the camera's target along x with the first log's trace (a walking robot stays framed)."""
+    import meshcat.transformations as mt
+
+    X = np.asarray(log.x, float)[:, :3]
+    idx = _nearest(np.asarray(log.t, float), times)
+    c = np.asarray(view["target"], float).reshape(3) if view is not None else X[0].copy()
+    x0 = float(X[idx[0], 0])
+    for f, i in enumerate(idx):
+        with anim.at_frame(vis, f) as frame:
+            frame["/Cameras/default"].set_transform(mt.translation_matrix([c[0] + float(X[i, 0]) - x0, c[1], c[2]]))
 
 
 def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> None:
@@ -310,7 +444,7 @@ def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:
     c = 0.5 * (P.min(axis=0) + P.max(axis=0))
     size = float(np.ptp(P, axis=0).max()) + 0.1
     width = (n - 1) * spacing + size
-    d = 0.6 * width + 0.3
+    d = 0.5 * width + 0.25
     pos = [0.8 * d, 0.45 * d, 0.25 * d]
     if view is not None:
         c = np.asarray(view["target"], float).reshape(3)
@@ -361,7 +495,11 @@ def scene_html(robot, logs: dict, extras: dict | None = None, fps: int = 25) -> 
     with meshcat_server() as vis:
         anim = populate(vis, robot, logs, extras, fps=fps)
         vis.set_animation(anim, play=True, repetitions=float("inf"))
-        return vis.static_html()
+        page = vis.static_html()
+    labels = list(logs) or [robot.name]
+    T = max((float(lg.t[-1]) for lg in logs.values() if len(lg.t)), default=0.0)
+    ov = overlay_html(labels, [PALETTE[k % len(PALETTE)] for k in range(len(labels))], _extras(extras)["title"], T)
+    return page.replace("</body>", ov + "</body>", 1) if "</body>" in page else page + ov
 
 
 def live_view(robot, logs: dict, extras: dict | None = None, fps: int = 25, open_browser: bool = False):

@@ -62,13 +62,13 @@ def ground_extra(x: np.ndarray, margin: float = 1.0) -> dict:
     return {"center": [0.5 * (lo + hi), 0.0, 0.0], "size": [hi - lo, 1.2]}
 
 
-def side_view(x: np.ndarray) -> dict:
+def side_view(x: np.ndarray, follow: bool = False) -> dict:
     """Camera looking at the sagittal plane from the robot's right (-y), slightly from the front and above,
     centred on the hip trace x (n, 3) and far enough back (2.9 m, or 0.75 times the trace length) to
-    show all of it."""
+    show all of it; with ``follow``, 2.9 m from the robot's start (the scene moves the camera with it)."""
     x0, x1 = float(np.min(x[:, 0])), float(np.max(x[:, 0]))
-    xc, zc = 0.5 * (x0 + x1), 0.5 * float(x[0, 2])
-    d = max(2.9, 0.75 * (x1 - x0))
+    xc, zc = (float(x[0, 0]) if follow else 0.5 * (x0 + x1)), 0.5 * float(x[0, 2])
+    d = 2.9 if follow else max(2.9, 0.75 * (x1 - x0))
     return {"target": [xc, 0.0, zc], "position": [xc + 0.2 * d, -d, zc + 0.2 * d]}
 
 
@@ -83,7 +83,9 @@ def write_motion_scene(path: Path, model: str, t, q, fps: int = 25, label: str =
     if q.shape[1] != robot.model.nq:
         raise ConfigError(f"scene: configurations have {q.shape[1]} coordinates, {model}.urdf has {robot.model.nq}")
     x = hip_trace(robot, q, model)
-    html = scene_html(robot, {label: MotionLog(t, q, x)}, {"ground": ground_extra(x), "view": side_view(x)}, fps=fps)
+    follow = float(np.ptp(x[:, 0])) > 1.5  # a walk longer than the view: the camera follows the hip
+    html = scene_html(robot, {label: MotionLog(t, q, x)}, {"ground": ground_extra(x), "view": side_view(x, follow),
+                                                           "follow": follow, "title": f"{model}: {label}"}, fps=fps)
     Path(path).write_text(html)
     return len(html.encode())
 
