@@ -180,6 +180,14 @@ def _view(args) -> int:
         cfg = load_config(_config_arg(args.target))
         res = execute(cfg, None, write=False, progress=not args.quiet)
         robot, logs, extras = res.robot, res.logs, res.extras
+    import signal
+
+    def _stop(signum, frame):  # SIGTERM / SIGHUP: stop like Ctrl-C, so the meshcat server is closed
+        raise KeyboardInterrupt
+
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, _stop)
     vis, url = live_view(robot, logs, extras, open_browser=args.open)
     print(f"meshcat: {url}", flush=True)
     try:

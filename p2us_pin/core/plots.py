@@ -33,19 +33,21 @@ def plot_path(logs: dict, extras: dict, path: Path) -> Path:
     fig, axes = plt.subplots(1, 2 if three_d else 1, figsize=(11 if three_d else 6.5, 5.5), squeeze=False)
     views = [(0, 1, "x [mm]", "y [mm]", "top view")] + ([(0, 2, "x [mm]", "z [mm]", "side view")] if three_d else [])
     for ax, (i, j, xl, yl, title) in zip(axes[0], views):
-        for ob in extras.get("obstacles", []):
+        for n_ob, ob in enumerate(extras.get("obstacles", [])):
             c = np.asarray(ob["center"], float) * 1e3
-            ax.add_patch(plt.Circle((c[i], c[j]), ob["radius"] * 1e3, color="#cc3333", alpha=0.35, lw=0))
-        if ref is not None:
+            ax.add_patch(plt.Circle((c[i], c[j]), ob["radius"] * 1e3, color="#cc3333", alpha=0.35, lw=0,
+                                    label="obstacle" if n_ob == 0 else None))
+        if ref is not None:  # drawn above the runs (a run that tracks well would hide it otherwise)
             R = np.asarray(ref) * 1e3
-            ax.plot(R[:, i], R[:, j], "k--", lw=1.5, label="reference")
+            ax.plot(R[:, i], R[:, j], color="k", ls=(0, (4, 3)), lw=1.4, label="reference", zorder=5)
         pts = extras.get("points")
         if pts is not None:
             P = np.asarray(pts) * 1e3
             ax.plot(P[:, i], P[:, j], "ko", ms=4, label="spline points")
         for k, (lab, lg) in enumerate(logs.items()):
             X = np.asarray(lg.x)[:, :3] * 1e3
-            ax.plot(X[:, i], X[:, j], color=COLORS[k % len(COLORS)], lw=1.2, label=lab)
+            ax.plot(X[:, i], X[:, j], color=COLORS[k % len(COLORS)], lw=2.2 - 0.3 * min(k, 4), alpha=0.85, label=lab,
+                    zorder=2 + 0.1 * k)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_title(title)

@@ -107,7 +107,8 @@ def write_walk_outputs(out: Path, cfg, metrics: dict, log: dict | None, gait_fil
             (out / "gait" / name).write_bytes(data)
     recs = (log or {}).get("records")
     if recs and cfg.outputs.plots:
-        plot_walk(out, recs, cfg.walk.mu)
+        push = (metrics.get("push_time_s"), cfg.push.duration_s) if metrics.get("push_time_s") is not None else None
+        plot_walk(out, recs, cfg.walk.mu, push)
     if recs and cfg.outputs.scene:
         write_walk_scene(out / "scene.html", recs, cfg.outputs.scene_fps)
     study = metrics.get("study")
