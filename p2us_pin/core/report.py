@@ -31,19 +31,41 @@ def assumptions(source: str | None) -> list[str]:
     lines = Path(source).read_text().splitlines()
     if lines and lines[0].startswith("# Resolved configuration"):  # a results folder's config.toml
         return [ln[4:] for ln in lines if ln.startswith("#   ")]
+    import re
+
+    table, counts, names = "", {}, {}
     for line in lines:
+        head = re.match(r"\s*(\[\[?)\s*([A-Za-z0-9_.\-]+)\s*\]\]?", line)
+        if head:  # the table a key belongs to: [t], or [[t]] entry i (named by its name/label once seen)
+            table = head.group(2)
+            if head.group(1) == "[[":
+                counts[table] = counts.get(table, -1) + 1
+            continue
+        m = re.match(r"\s*(name|label)\s*=\s*\"([^\"]*)\"", line)
+        if m and table in counts and (m.group(1) == "label" or (table, counts[table]) not in names):
+            names[(table, counts[table])] = m.group(2)
         if "ASSUMPTION" in line:
             code, _, comment = line.partition("#")
             code = code.strip()
             comment = comment.strip()
-            out.append(f"`{code}` — {comment}" if code else comment)
+            where = table
+            arr = next((a for a in counts if table == a or table.startswith(a + ".")), None)
+            if arr is not None:  # controllers[ABS].gains
+                where = f"{arr}[{names.get((arr, counts[arr]), counts[arr])}]{table[len(arr):]}"
+            if code.startswith("{"):  # an entry of a multi-line list
+                key = f"{where}: {code.rstrip(',')}" if where else code
+            else:
+                key = f"{where}.{code}" if where and code else code
+            out.append(f"`{key}` — {comment}" if code else comment)
     return out
 
 
 def metrics_table(metrics_by: dict[str, dict]) -> list[str]:
     keys = [k for k in ("rms", "itae", "iase", "itase", "std", "max", "rms_force", "peak_force", "mean_dforce")
             if any(k in m for m in metrics_by.values())]
-    lines = ["| controller | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
+    units = {"rms": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2", "std": "m", "max": "m",
+             "rms_force": "N", "peak_force": "N", "mean_dforce": "N/s"}
+    lines = ["| controller | " + " | ".join(f"{k} [{units[k]}]" for k in keys) + " |", "|---|" + "---|" * len(keys)]
     for lab, m in metrics_by.items():
         lines.append(f"| {lab} | " + " | ".join(_fmt(m.get(k)) for k in keys) + " |")
     return lines
@@ -82,7 +104,11 @@ def write_report(out: Path, results, cfg) -> Path:
     plan = m.get("plan")
     if plan:
         how = f"{plan.get('kind')}, seed {plan.get('seed')}" if plan.get("seed") is not None else str(plan.get("kind"))
-        L += [f"Reference ({how}): feasible {plan.get('feasible')}, clearance {_fmt(plan.get('clearance'))} m, cost {_fmt(plan['cost'])}, "
+        cl = plan.get("clearance")
+        clear = ("no obstacle" if cl is None or (isinstance(cl, (int, float)) and not np.isfinite(cl)) or cl == "inf"
+                 else f"closest approach {_fmt(cl)} m outside the obstacles' radius + margin (>= 0: no collision)"
+                 if float(cl) >= 0 else f"the path enters an obstacle's margin by {_fmt(-float(cl))} m")
+        L += [f"Reference ({how}): feasible {plan.get('feasible')}, {clear}, cost {_fmt(plan['cost'])}, "
               f"length {_fmt(plan['length'])} m, collision term {_fmt(plan['collision'])}, "
               f"planning time {_fmt(plan['wall_s'])} s.", ""]
     fails = results.failures
