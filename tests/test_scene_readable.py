@@ -94,8 +94,7 @@ def test_camera_follows_a_walking_robot():
     with scene.meshcat_server() as vis:
         anim = scene.populate(vis, r, {"walk": Log(t, q, x)}, {"view": view, "follow": True, "ground":
                               {"center": [2.0, 0.0, 0.0], "size": [6.0, 1.2]}}, fps=10)
-    cams = [c for p, c in anim.clips.items() if p.lower() == "/Cameras/default"]
-    assert len(cams) == 1
-    pos = cams[0].tracks["position"]
-    xs = np.array(pos.values).reshape(-1, 3)[:, 0]
-    assert xs[0] == 0.0 and abs(xs[-1] - 4.0) < 0.11  # the target moves with the hip (4 m, within a frame)
+    clips = [c for p, c in anim.clips.items() if p.lower() == "/meshcat/robots"]
+    assert len(clips) == 1
+    xs = np.array(clips[0].tracks["position"].values).reshape(-1, 3)[:, 0]
+    assert xs[0] == 0.0 and abs(xs[-1] + 4.0) < 0.11  # the scene moves back by the 4 m walked (within a frame)

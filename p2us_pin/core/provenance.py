@@ -31,7 +31,7 @@ UNITS = {
 }
 #: key suffix -> unit (longest suffix first)
 SUFFIX_UNITS = (
-    ("_m_s", "m/s"), ("_mps", "m/s"), ("_rad_s", "rad/s"), ("_Nm", "N m"), ("_Ns", "N s"), ("_mm", "mm"),
+    ("_us", "us"), ("_rel", "- (relative)"), ("_m_s", "m/s"), ("_mps", "m/s"), ("_rad_s", "rad/s"), ("_Nm", "N m"), ("_Ns", "N s"), ("_mm", "mm"),
     ("_deg", "deg"), ("_rad", "rad"), ("_kg", "kg"), ("_Hz", "Hz"), ("_J", "J"), ("_W", "W"), ("_N", "N"),
     ("_m", "m"), ("_s", "s"), ("_pct", "%"), ("_percent", "%"),
 )

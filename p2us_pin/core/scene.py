@@ -358,7 +358,24 @@ def _grid_under(vis, robot, gm, logs: dict, ex: dict) -> None:
     """A floor grid (0.1 m squares) just below the lowest point of the robots and their traces, so a
     hanging robot is not cut by meshcat's grid at z = 0 (kept as is when a ground is drawn: it is the
     ground's own grid)."""
-    if ex["ground"]:
+    import meshcat.geometry as mg
+
+    def draw(xs, ys, z):
+        seg: list = []
+        for x in xs:
+            seg += [[x, ys[0], z], [x, ys[-1], z]]
+        for y in ys:
+            seg += [[xs[0], y, z], [xs[-1], y, z]]
+        vis["robots"]["floor_grid"].set_object(mg.LineSegments(mg.PointsGeometry(np.array(seg, np.float32).T),
+                                                               mg.LineBasicMaterial(color=0x6E7277, linewidth=1)))
+
+    vis["/Grid"].set_property("visible", False)
+    if ex["ground"]:  # a grid on the ground itself (it moves with the ground when the view follows)
+        gc = np.asarray(ex["ground"]["center"], float).reshape(3)
+        lx, ly = (float(v) for v in ex["ground"]["size"])
+        step = 0.25
+        draw(gc[0] + np.arange(-lx / 2, lx / 2 + 1e-9, step), gc[1] + np.arange(-ly / 2, ly / 2 + 1e-9, step),
+             gc[2] + 0.004)
         return
     zs = [T[2, 3] for lg in list(logs.values())[:1] for T in _placements(robot, gm, np.asarray(lg.q[0], float))] \
         if logs and len(next(iter(logs.values())).q) else [T[2, 3] for T in _placements(robot, gm, robot.q_home)]
@@ -366,10 +383,7 @@ def _grid_under(vis, robot, gm, logs: dict, ex: dict) -> None:
         X = np.asarray(getattr(lg, "x", np.zeros((0, 3))), float)
         if X.ndim == 2 and X.shape[1] >= 3 and len(X):
             zs.append(float(np.nanmin(X[:, 2])))
-    import meshcat.geometry as mg
-
     z = float(np.nanmin(zs)) - 0.05 if zs else 0.0
-    vis["/Grid"].set_property("visible", False)
     # our own floor grid, 0.1 m squares, under the row of copies (meshcat's sits at z = 0, above a
     # hanging robot)
     n = len(logs) or 1
@@ -381,27 +395,21 @@ def _grid_under(vis, robot, gm, logs: dict, ex: dict) -> None:
     step = 0.1
     xs = cx + np.arange(-np.ceil(half / step), np.ceil(half / step) + 1) * step
     ys = cy + np.arange(-np.ceil(hy / step), np.ceil(hy / step) + 1) * step
-    seg: list = []
-    for x in xs:
-        seg += [[x, ys[0], z], [x, ys[-1], z]]
-    for y in ys:
-        seg += [[xs[0], y, z], [xs[-1], y, z]]
-    S = np.array(seg, np.float32).T
-    vis["robots"]["floor_grid"].set_object(mg.LineSegments(mg.PointsGeometry(S),
-                                                           mg.LineBasicMaterial(color=0xB0B4BA, linewidth=1)))
+    draw(xs, ys, z)
 
 
 def _follow(vis, anim, log, times: np.ndarray, view) -> None:
-    """Animate the camera's target along x with the first log's trace (a walking robot stays framed)."""
+    """Keep a walking robot framed: the whole scene (robot, trace, ground and its grid) is shifted back
+    along x by the first log's progress, so the fixed camera sees the robot walk on a moving ground
+    (meshcat's orbit controls keep looking at their own target: an animated camera would not turn)."""
     import meshcat.transformations as mt
 
     X = np.asarray(log.x, float)[:, :3]
     idx = _nearest(np.asarray(log.t, float), times)
-    c = np.asarray(view["target"], float).reshape(3) if view is not None else X[0].copy()
     x0 = float(X[idx[0], 0])
     for f, i in enumerate(idx):
         with anim.at_frame(vis, f) as frame:
-            frame["/Cameras/default"].set_transform(mt.translation_matrix([c[0] + float(X[i, 0]) - x0, c[1], c[2]]))
+            frame["robots"].set_transform(mt.translation_matrix([x0 - float(X[i, 0]), 0.0, 0.0]))
 
 
 def _growing_trail(anim, node, X: np.ndarray, idx: np.ndarray, color: int) -> None:
@@ -444,7 +452,7 @@ def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:
     c = 0.5 * (P.min(axis=0) + P.max(axis=0))
     size = float(np.ptp(P, axis=0).max()) + 0.1
     width = (n - 1) * spacing + size
-    d = 0.5 * width + 0.25
+    d = 0.5 * width + 0.25 if n > 1 else 1.3 * size + 0.3  # a row of copies, or one robot with its meshes
     pos = [0.8 * d, 0.45 * d, 0.25 * d]
     if view is not None:
         c = np.asarray(view["target"], float).reshape(3)
