@@ -145,3 +145,15 @@ def test_metrics_record_kind_provenance_units(made):
     assert m["provenance"]["python"] and m["provenance"]["platform"]
     assert m["units"]["rms"] == "m" and m["units"]["itae"] == "m s^2" and m["units"]["mean_dforce"].startswith("N/s")
     assert m["diverged"] == []
+
+
+def test_atomic_writes_keep_ordinary_permissions(tmp_path):
+    import os
+
+    from p2us_pin.core.files import atomic_write
+
+    umask = os.umask(0)
+    os.umask(umask)
+    p = atomic_write(tmp_path / "a.json", "{}")
+    (tmp_path / "b.json").write_text("{}")
+    assert p.stat().st_mode & 0o777 == (tmp_path / "b.json").stat().st_mode & 0o777 == 0o666 & ~umask

@@ -126,6 +126,9 @@ def atomic_write(path, data, what: str = "file") -> Path:
     p = Path(path)
     with file_errors(p, f"write {what}"):
         fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # the permissions a plain open() would give (mkstemp makes 0600)
         try:
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data.encode("utf-8") if isinstance(data, str) else data)

@@ -249,7 +249,7 @@ def overlay_html(labels: list[str], colors: list[int], title: str = "", duration
     head = f'<div style="font-weight:bold;margin-bottom:4px">{_h.escape(title)}</div>' if title else ""
     order = '<div style="color:#555;margin-top:2px">left to right</div>' if len(labels) > 1 else ""
     return ('<div id="p2us-overlay" style="position:fixed;left:10px;top:10px;z-index:10;font:13px/1.35 sans-serif;'
-            'background:rgba(255,255,255,0.85);padding:6px 9px;border-radius:4px;pointer-events:none">'
+            'max-width:330px;background:rgba(255,255,255,0.85);padding:6px 9px;border-radius:4px;pointer-events:none">'
             f'{head}{items}{order}<div id="p2us-time" style="font-family:monospace;margin-top:4px">t = 0.00 s</div>'
             '</div><script>(function(){var el=document.getElementById("p2us-time");function tick(){'
             'var a=window.viewer&&window.viewer.animator;if(a&&a.actions&&a.actions.length){'
@@ -452,7 +452,7 @@ def _camera(vis, spacing: float, n: int, robot, gm, q=None, view=None) -> None:
     c = 0.5 * (P.min(axis=0) + P.max(axis=0))
     size = float(np.ptp(P, axis=0).max()) + 0.1
     width = (n - 1) * spacing + size
-    d = 0.5 * width + 0.25 if n > 1 else 1.3 * size + 0.3  # a row of copies, or one robot with its meshes
+    d = 0.58 * width + 0.3 if n > 1 else 1.3 * size + 0.3  # a row of copies, or one robot with its meshes
     pos = [0.8 * d, 0.45 * d, 0.25 * d]
     if view is not None:
         c = np.asarray(view["target"], float).reshape(3)
