@@ -161,7 +161,7 @@ def test_walker_configs_run_through_the_pipeline(tmp_path, monkeypatch, capsys):
 
     seen = {}
 
-    def fake_walk(cfg, tr):  # stand-in for the walk: records the validated config
+    def fake_walk(cfg, tr, **kw):  # stand-in for the walk: records the validated config
         seen["steps"] = cfg.walk.steps
         return {"steps": 3, "fell": False}, None
 
@@ -191,8 +191,9 @@ def test_optimize_gait_runs_the_pipeline_with_a_bundled_name(tmp_path, monkeypat
     assert "Ipopt" not in printed and "objective" in printed and "results: " in printed
     (out,) = (tmp_path / "results").iterdir()
     names = {p.name for p in out.iterdir()}
-    assert {"gait.json", "metrics.json", "config.toml", "trajectory.npz", "solver.log"} <= names
-    assert "Ipopt" in (out / "solver.log").read_text()
+    assert {"gait.json", "metrics.json", "config.toml", "trajectory.npz"} <= names
+    # IPOPT prints its banner once per process (iterations are off): the log holds it when it printed
+    assert "solver.log" not in names or "Ipopt" in (out / "solver.log").read_text()
     m = json.loads((out / "metrics.json").read_text())
     assert m["kind"] == "walker_gait" and m["family"] == "walker" and m["units"]["step_length_m"] == "m"
     assert main(["optimize-gait", "kelly5_hs12", "--out", str(out), "--json", "--quiet"]) == 2  # not replaced

@@ -157,3 +157,21 @@ def test_atomic_writes_keep_ordinary_permissions(tmp_path):
     p = atomic_write(tmp_path / "a.json", "{}")
     (tmp_path / "b.json").write_text("{}")
     assert p.stat().st_mode & 0o777 == (tmp_path / "b.json").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_solver_output_goes_to_the_log_not_the_console(tmp_path, capfd):
+    """What C code and Python print while a run computes lands in solver.log (removed when empty)."""
+    import os
+
+    from p2us_pin.core.solverlog import solver_log
+
+    with solver_log(tmp_path / "solver.log"):
+        print("python-level solver line")
+        os.write(1, b"C-level solver line\n")
+    out = capfd.readouterr().out
+    assert "solver line" not in out
+    text = (tmp_path / "solver.log").read_text()
+    assert "python-level solver line" in text and "C-level solver line" in text
+    with solver_log(tmp_path / "empty.log"):
+        pass
+    assert not (tmp_path / "empty.log").exists()

@@ -33,8 +33,11 @@ class WalkerGaitKind(ScenarioKind):
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
         from .optimize import solve_gait
 
+        from ...core.progress import busy
+
         cfg = check_gait(GaitFile.model_validate(spec.config), from_file=False)
-        summary, tr, w = solve_gait(cfg)
+        with busy("solving the gait NLP (IPOPT; its output: solver.log)", progress):
+            summary, tr, w = solve_gait(cfg)
         failure = None if summary["success"] else f"the gait NLP did not converge: {summary['status']}"
         return {"label": spec.label, "metrics": summary, "log": {"trajectory": tr, "w": w}, "failure": failure}
 
@@ -84,7 +87,10 @@ class WalkerWalkKind(ScenarioKind):
         from . import walk_run
         from .trajectory_io import trajectory_to_lists
 
-        tr, gait_files = walk_run.gait_trajectory(cfg)
+        from ...core.progress import busy
+
+        with busy("the gait (IPOPT when it is solved; its output: solver.log)", progress and not cfg.walk.trajectory):
+            tr, gait_files = walk_run.gait_trajectory(cfg)
         trl = trajectory_to_lists(tr)
         conf, plugins = cfg.to_dict(), self.plugins(cfg)
         specs = [RunSpec(self.name, "walk", conf, {"trajectory": trl}, plugins, 0)]
@@ -110,7 +116,7 @@ class WalkerWalkKind(ScenarioKind):
         if "push" in spec.run or "variant" in spec.run:
             row = walk_run.study_run(cfg, tr, spec.run)
             return {"label": spec.label, "metrics": row, "log": None, "failure": None}
-        metrics, log = walk_run.walk_from_config(cfg, tr)
+        metrics, log = walk_run.walk_from_config(cfg, tr, progress=progress)
         return {"label": spec.label, "metrics": metrics, "log": log, "failure": metrics.get("failure")}
 
     def finish(self, cfg, prepared, records) -> Results:

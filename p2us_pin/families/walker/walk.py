@@ -127,7 +127,7 @@ def plan_bands(tr) -> tuple[tuple[float, float], float]:
 
 
 def simulate_walk(tr, plant_robot, ctrl_robot, s: WalkSettings, push: Push | None = None, t_max=None,
-                  record=False) -> dict:
+                  record=False, progress: bool = False) -> dict:
     """Closed-loop walk of the plan ``tr`` (see the module docstring).
 
     Returns the metrics (:class:`WalkRecorder`, timing, ``fell``, ``failure``, ``success``,
@@ -154,6 +154,11 @@ def simulate_walk(tr, plant_robot, ctrl_robot, s: WalkSettings, push: Push | Non
     tau = np.zeros(plant_robot.na)
     forces = {p: np.zeros(2) for p in POINTS}
     wall0 = time.perf_counter()
+    bar = None
+    if progress:  # one tick per touchdown
+        from tqdm import tqdm
+
+        bar = tqdm(total=s.steps, desc="walking", unit="step", leave=False)
     while t < T_end:
         tau_ph = t - t_step0
         if tau_ph >= ref.T:
@@ -194,6 +199,8 @@ def simulate_walk(tr, plant_robot, ctrl_robot, s: WalkSettings, push: Push | Non
         retries["plant"] += int(step.retried)
         t += dt
         nticks += 1
+        if bar is not None and rec.n_steps > bar.n:
+            bar.update(min(rec.n_steps, s.steps) - bar.n)
         forces = step.forces
         sensed = tuple(p for p in POINTS if forces[p][1] > 1.0)
         ctrl_f = {c: ctrl.last["f"][c] for c in ctrl.last["contacts"]}
@@ -208,6 +215,8 @@ def simulate_walk(tr, plant_robot, ctrl_robot, s: WalkSettings, push: Push | Non
         need = s.steps if push_step is None else max(s.steps, push_step + 6)
         if rec.n_steps >= need and t_max is None:
             break
+    if bar is not None:
+        bar.close()
     wall = time.perf_counter() - wall0
     if record and (not log or log[-1][0] != t):
         log.append((t, q.copy(), tau.copy(), {p: f.copy() for p, f in forces.items()}))

@@ -56,20 +56,24 @@ def robots_of(cfg):
     return plant, ctrl, f
 
 
-def walk_from_config(cfg, tr) -> tuple[dict, dict]:
+def walk_from_config(cfg, tr, progress: bool = False) -> tuple[dict, dict]:
     """(metrics, log) of a validated ``walker_walk`` config on the gait ``tr``; the log holds the records
     (t, q, tau, forces) of the walk when plots or a scene are asked for."""
     s = settings_of(cfg)
     plant, ctrl, factors = robots_of(cfg)
     record = cfg.outputs.plots or cfg.outputs.scene
-    res = simulate_walk(tr, plant, ctrl, s, record=record)
+    res = simulate_walk(tr, plant, ctrl, s, record=record, progress=progress)
     log = res.pop("_log", None)
     res.pop("_touchdowns", None)
     res["plant_factors"] = None if factors is None else dict(zip(plant.body_names(), factors.tolist()))
     res["controller_mu"], res["plant_mu"] = s.controller_mu, s.mu
     p = cfg.push
     if p.max_impulse_Ns > 0 and not res["fell"] and not res["failure"]:
-        res["push"] = push_search(tr, plant, ctrl, s, p.after_steps, p.duration_s, p.max_impulse_Ns, p.bisection_iters)
+        from ...core.progress import busy
+
+        with busy(f"push bisection ({p.bisection_iters} walks)", progress):
+            res["push"] = push_search(tr, plant, ctrl, s, p.after_steps, p.duration_s, p.max_impulse_Ns,
+                                      p.bisection_iters)
     return jsonable(res), {"records": log}
 
 
