@@ -21,7 +21,7 @@ def _fmt(v) -> str:
 
 def gain_table() -> str:
     """Markdown: one row per registered controller (name, what it consumes and commands, default gains)."""
-    from .. import api  # noqa: F401  (registers every bundled family's controllers)
+    from .. import controllers  # noqa: F401  (registers every bundled controller)
     from ..controllers.registry import CONTROLLERS
 
     rows = ["| controller | consumes | commands | default gains | what it is |", "|---|---|---|---|---|"]
