@@ -107,7 +107,8 @@ def add_provenance(metrics: dict, cfg) -> dict:
     metrics["provenance"] = provenance()
     runs = metrics.get("runs", {}) if isinstance(metrics.get("runs"), dict) else {}
     metrics["diverged"] = sorted(lab for lab, r in runs.items() if isinstance(r, dict) and r.get("failure"))
-    metrics["units"] = units_table(metrics)
+    own = metrics.get("units") if isinstance(metrics.get("units"), dict) else {}
+    metrics["units"] = {**units_table({k: v for k, v in metrics.items() if k != "units"}), **own}  # the kind's own win
     return metrics
 
 
