@@ -70,7 +70,7 @@ def main(argv=None):
                                                           "peak_torques_Nm", "friction_cone_margin_N",
                                                           "max_local_error", "domain_durations_s")}))
     if not a.skip_walk:
-        w = dict(run_walk(ROOT / "configs" / "walker_walk.toml", out / "walker_walk").metrics)
+        w = dict(run_walk(ROOT / "configs" / "walker_walk.toml", out / "walker_walk", force=True).metrics)
         # real-time factor is sensitive to other jobs on this shared 2-core machine: best of --repeat walks
         from p2us_pin.families.walker.models import walker_robot
         from p2us_pin.families.walker.trajectory_io import load_trajectory

@@ -20,12 +20,13 @@ def optimize_gait(config_path, out=None) -> dict:
     return _f(config_path, out)
 
 
-def run_walk(config_path, out=None):
-    """Run a ``walker_walk`` scenario file (the core pipeline); returns its :class:`Results`."""
+def run_walk(config_path, out=None, force: bool = False):
+    """Run a ``walker_walk`` scenario file (the core pipeline); returns its :class:`Results`. An ``out``
+    holding an earlier run is replaced only with ``force``."""
     from ...core.config.loader import load_config
     from ...core.pipeline import execute
 
-    return execute(load_config(config_path), out)
+    return execute(load_config(config_path), out, force=force)
 
 
 __all__ = ["optimize_gait", "run_walk"]
