@@ -1,7 +1,8 @@
 """The ``p2us-pin`` command line. Every command is one call of the Python API (:mod:`p2us_pin.api`).
 
-Commands: ``run [CONFIG] [--out DIR]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``,
-``plan CONFIG``, ``info URDF``, ``export-mjcf URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``.
+Commands: ``run [CONFIG]``, ``view CONFIG|RESULTS_DIR``, ``export RESULTS_DIR``, ``plan CONFIG``,
+``info URDF``, ``export-mjcf URDF``, ``optimize-gait CONFIG``, ``tune CONFIG``, ``list``; the options every
+command shares (``--quiet``, ``--json``, ``--out``/``--force``) are in :mod:`p2us_pin.cli_support`.
 Exit codes: 0 success, 2 bad input or a diverged simulation (one-line message on stderr, no
 traceback), 1 internal failure.
 """
@@ -91,7 +92,9 @@ def _config_arg(value: str | None) -> Path:
     if not p.exists() and bundled_config_path(value) is not None:
         return bundled_config_path(value)
     if not p.is_file():
-        raise ConfigError(f"config file not found: {value}")
+        from .core.config.base import read_toml
+
+        read_toml(p)  # the one "config file not found" message, with a did-you-mean on bundled names
     return p
 
 
@@ -102,15 +105,14 @@ def _run(args) -> int:
 
     path = _config_arg(args.config)
     cfg = api.validate_config(read_toml(path), source=path)
-    if not args.quiet:
+    if not args.quiet and not args.json:
         n = len(getattr(cfg, "controllers", []) or [])
         what = f"{n} controller(s), " if n else ""
         dur = getattr(getattr(cfg, "simulation", None), "duration", None)
         print(f"scenario {cfg.scenario.name} ({cfg.scenario.kind}): {what}"
               f"{'' if dur is None else f'{dur:g} s '}({path})", file=sys.stderr)
-    res = execute(cfg, args.out, write=True, progress=not args.quiet)
-    print(res.table if res.table else json.dumps(res.metrics, indent=2, default=str))
-    print(f"\nresults: {res.out}")
+    res = execute(cfg, args.out, write=True, progress=not args.quiet, force=args.force)
+    _print_results(res, args)
     if res.failures:
         lab, msg = next(iter(res.failures.items()))
         msg = msg[len(lab) + 2:] if msg.startswith(f"{lab}: ") else msg
@@ -118,34 +120,46 @@ def _run(args) -> int:
     return 0
 
 
-def _scene_inputs_from_results(res):
-    """(robot, logs, extras) to redraw a saved run."""
-    from .core.loading import load_robot
+def _print_results(res, args) -> None:
+    """The console summary of a results folder (its table, or its metrics as aligned lines) with the
+    diverged runs flagged; ``--json``: the metrics as JSON."""
+    from .cli_support import divergence_lines, summary_text
 
-    cfg = res.config
-    robot = load_robot(cfg.get("robot", {}).get("urdf", "p2us"))
-    ref = cfg.get("reference", {})
-    first = next(iter(res.logs.values()), None)
-    extras = {"obstacles": ref.get("obstacles", []), "dims": ref.get("dims", 3),
-              "title": cfg.get("scenario", {}).get("name", ""),
-              "reference": None if first is None or first.x_ref is None else first.x_ref[:, :3]}
-    return robot, res.logs, extras
+    if getattr(args, "json", False):
+        print(json.dumps({"results": str(res.out), **res.metrics}, indent=2, default=str))
+        return
+    print(res.table if res.table else summary_text(res.metrics))
+    if res.failures:
+        print(divergence_lines(res.failures))
+    print(f"\nresults: {res.out}")
+
+
+def _scene_inputs_from_results(res, directory):
+    """(robot, logs, extras) to redraw a saved run, by the scenario kind that made it (refused otherwise)."""
+    from . import api  # noqa: F401  (registers the families)
+    from .core.redraw import scene_inputs
+
+    return scene_inputs(res, directory)
 
 
 def _export(args) -> int:
-    from .core.files import ensure_dir, file_errors
+    from .core.files import atomic_write, ensure_dir
+    from .core.progress import busy
     from .core.results import load_results
     from .core.scene import scene_html
 
     res = load_results(args.results_dir)
-    robot, logs, extras = _scene_inputs_from_results(res)
+    robot, logs, extras = _scene_inputs_from_results(res, args.results_dir)
     fps = int(res.config.get("outputs", {}).get("scene_fps", 25)) if args.fps is None else args.fps
-    html = scene_html(robot, logs, extras, fps=fps)
     out = Path(args.out) if args.out else Path(args.results_dir) / "scene.html"
     ensure_dir(out.parent, "the folder of --out")
-    with file_errors(out, "write the scene"):
-        out.write_text(html)
-    print(f"{out} ({len(html) / 1e6:.2f} MB)")
+    with busy("writing the scene", not args.quiet):
+        html = scene_html(robot, logs, extras, fps=fps)
+    atomic_write(out, html, "the scene")
+    if args.json:
+        print(json.dumps({"scene": str(out), "bytes": len(html.encode()), "fps": fps}))
+    else:
+        print(f"{out} ({len(html) / 1e6:.2f} MB)")
     return 0
 
 
@@ -158,7 +172,7 @@ def _view(args) -> int:
     if target.is_dir():
         from .core.results import load_results
 
-        robot, logs, extras = _scene_inputs_from_results(load_results(target))
+        robot, logs, extras = _scene_inputs_from_results(load_results(target), target)
     else:
         from .api import load_config
         from .core.pipeline import execute
@@ -166,6 +180,14 @@ def _view(args) -> int:
         cfg = load_config(_config_arg(args.target))
         res = execute(cfg, None, write=False, progress=not args.quiet)
         robot, logs, extras = res.robot, res.logs, res.extras
+    import signal
+
+    def _stop(signum, frame):  # SIGTERM / SIGHUP: stop like Ctrl-C, so the meshcat server is closed
+        raise KeyboardInterrupt
+
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, _stop)
     vis, url = live_view(robot, logs, extras, open_browser=args.open)
     print(f"meshcat: {url}", flush=True)
     try:
@@ -184,11 +206,14 @@ def _view(args) -> int:
 
 def _tune(args) -> int:
     from .api import load_config, tune
-    from .core.files import ensure_dir, file_errors
+    from .core.files import ensure_dir
+
+    from .cli_support import out_folder
 
     cfg = load_config(_config_arg(args.config))
-    if args.out:  # checked before the search: an unusable folder must not cost its minutes
-        ensure_dir(args.out, "the --out folder")
+    # checked before the search: an unusable folder must not cost its minutes
+    out = out_folder(args.out, cfg.scenario.name, args.force, suffix=f"-tune-{args.controller}",
+                     parent=getattr(getattr(cfg, "outputs", None), "dir", "results"))
     bounds = {}
     for b in args.bound:
         try:
@@ -200,17 +225,22 @@ def _tune(args) -> int:
             raise ConfigError(f"--bound {b!r}: need 0 < LO < HI, finite (gains are searched in log scale)")
         bounds[name] = (lo, hi)
     try:
-        out = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
-                   hms=args.hms, iterations=args.iterations)
+        res = tune(cfg, args.controller, bounds=bounds or None, horizon=args.horizon, seed=args.seed,
+                   hms=args.hms, iterations=args.iterations, progress=not args.quiet)
     except ValueError as exc:  # bad gain names or values reported by the controller registry
         if isinstance(exc, P2usError):
             raise
         raise ConfigError(str(exc)) from None
-    text = json.dumps(out, indent=2)
-    print(text)
-    if args.out:
-        with file_errors(Path(args.out) / "tuning.json", "write"):
-            (Path(args.out) / "tuning.json").write_text(text)
+    from .cli_support import summary_text
+    from .core.results import write_json
+
+    ensure_dir(out, "the --out folder")
+    write_json(out / "tuning.json", res)
+    if args.json:
+        print(json.dumps({"results": str(out), **res}, indent=2))
+    else:
+        print(summary_text({k: v for k, v in res.items() if k not in ("hsa", "bounds", "log_scale")}))
+        print(f"\nresults: {out / 'tuning.json'}")
     return 0
 
 
@@ -223,44 +253,58 @@ def _plan(args) -> int:
     cfg = load_config(_config_arg(args.config), check=False)
     if not hasattr(cfg, "reference"):
         raise ConfigError(f"plan: scenario kind '{cfg.scenario.kind}' has no [reference] to plan")
+    from .cli_support import out_folder
+    from .core.plots import plot_path
+    from .core.results import write_json
+
     nominal = load_robot(cfg.robot.urdf)
-    if args.out:  # checked before planning
-        ensure_dir(args.out, "the --out folder")
+    out = out_folder(args.out, cfg.scenario.name, args.force, suffix="-plan",  # checked before planning
+                     parent=getattr(getattr(cfg, "outputs", None), "dir", "results"))
     res, summary = plan(cfg, nominal, progress=not args.quiet)
+    ensure_dir(out, "the --out folder")
+    write_json(out / "plan.json", summary)
+    plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
+    if args.json:
+        print(json.dumps({"results": str(out), **summary}, indent=2, default=str))
+        return 0
+    units = {"cost": "", "length": " m", "collision": " m", "wall_s": " s"}
     print(f"reference  {cfg.reference.kind}, {cfg.reference.duration:g} s")
     for k in ("cost", "length", "collision", "wall_s"):
         if summary.get(k) is not None:
-            print(f"{k:<10} {summary[k]:.6g}")
-    print("points     " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
-    if args.out:
-        from .core.plots import plot_path
-        from .core.results import write_json
-
-        out = Path(args.out)
-        write_json(out / "plan.json", summary)
-        plot_path({}, scene_extras(cfg, res.trajectory, summary), out / "path.png")
-        print(f"written    {out / 'plan.json'}, {out / 'path.png'}")
+            print(f"{k:<10} {summary[k]:.6g}{units[k]}")
+    print("points [m] " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
+    print(f"\nresults: {out} (plan.json, path.png)")
     return 0
 
 
 def _optimize_gait(args) -> int:
-    from .families.walker import optimize_gait
+    """A gait file (path or bundled name; a file without [scenario] is a walker_gait named after it)
+    through the run pipeline: the same results folder, --out default, --force and solver.log."""
+    from . import api  # noqa: F401  (registers the families)
+    from .cli_support import out_folder
+    from .core.pipeline import execute
+    from .families.walker.optimize import load_gait_config
 
-    p = _config_arg(args.config)
-    if args.out:  # checked before the solve
-        from .core.files import ensure_dir
-
-        ensure_dir(args.out, "the --out folder")
-    out = optimize_gait(p, args.out)
-    print(json.dumps(out, indent=2, default=str))
+    cfg = load_gait_config(_config_arg(args.config))
+    out = out_folder(args.out, cfg.scenario.name, args.force, parent=cfg.outputs.dir)  # checked before the solve
+    if not args.quiet and not args.json:
+        print(f"gait {cfg.scenario.name} ({cfg.problem.model}, {cfg.collocation.method}): solving with IPOPT "
+              f"(its output goes to {out / 'solver.log'})", file=sys.stderr)
+    res = execute(cfg, out, write=True, progress=not args.quiet, force=args.force)
+    _print_results(res, args)
+    if res.failures:
+        raise P2usError(f"{next(iter(res.failures.values()))} (outputs saved in {res.out})")
     return 0
 
 
 def _export_mjcf(args) -> int:
     from .api import export_mjcf
 
-    path = export_mjcf(args.urdf, args.out, integrator=args.integrator, timestep=args.dt)
-    print(f"written {path}")
+    path = export_mjcf(args.urdf, args.out, force=args.force, integrator=args.integrator, timestep=args.dt)
+    if args.json:
+        print(json.dumps({"mjcf": str(path)}))
+    elif not args.quiet:
+        print(f"written {path}")
     return 0
 
 
@@ -280,22 +324,28 @@ def _list(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Every subcommand: help on each argument, ``--quiet`` everywhere, ``--json`` wherever it prints
+    a result, ``--out`` (default under ``results/``) and ``--force`` wherever it writes a folder
+    (:func:`p2us_pin.cli_support.add_common`)."""
     from . import __version__
+    from .cli_support import add_common
 
-    p = _Parser(prog="p2us-pin", description=__doc__.splitlines()[0])
+    p = _Parser(prog="p2us-pin", description="Simulate, control and compare URDF robots (closed loops included) "
+                "with Pinocchio dynamics; every command is one call of the Python API (p2us_pin.api).",
+                epilog="bundled robots, configs, controllers and scenario kinds: p2us-pin list")
     p.add_argument("--version", action="version", version=f"p2us-pin {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     pi = sub.add_parser("info", help="print a model summary of a URDF (path or bundled name)")
-    pi.add_argument("urdf")
+    pi.add_argument("urdf", help="URDF path, bundled robot name (p2us, stewart, walker...) or example-robot-data:NAME")
     pi.add_argument("--samples", type=_number(int, 0, 100_000), default=200,
-                    help="random actuations for the workspace sample")
-    pi.add_argument("--json", action="store_true")
+                    help="random actuations for the workspace sample (seeded; 0: none)")
+    add_common(pi)
     pi.set_defaults(func=_info)
 
     pr = sub.add_parser("run", help="run a scenario (default: the bundled P2US maneuver 1, FL vs SM vs ABS)")
-    pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name)")
-    pr.add_argument("--out", default=None, help="results folder (default <outputs.dir>/<scenario>-<timestamp>)")
-    pr.add_argument("--quiet", action="store_true", help="no progress bars")
+    pr.add_argument("config", nargs="?", default=None, help="scenario TOML (path or bundled name; default "
+                    "p2us_maneuver1)")
+    add_common(pr, out="results folder (default <outputs.dir>/<scenario>-<timestamp>, outputs.dir = results)")
     pr.set_defaults(func=_run)
 
     pv = sub.add_parser("view", help="live meshcat view of a scenario (simulated now) or of a results folder")
@@ -303,20 +353,20 @@ def build_parser() -> argparse.ArgumentParser:
     pv.add_argument("--hold", type=_number(float, 0.0, 1e7), default=None,
                     help="seconds to keep the viewer (default: until Ctrl-C)")
     pv.add_argument("--open", action="store_true", help="open the URL in the default browser")
-    pv.add_argument("--quiet", action="store_true")
+    add_common(pv, json=False)
     pv.set_defaults(func=_view)
 
     pe = sub.add_parser("export", help="write scene.html (self-contained animation) from a results folder")
-    pe.add_argument("results_dir")
-    pe.add_argument("--out", default=None, help="HTML file (default RESULTS_DIR/scene.html)")
+    pe.add_argument("results_dir", help="a folder written by `p2us-pin run` (its own kind and robot redraw it)")
+    pe.add_argument("--out", default=None, metavar="FILE", help="HTML file (default RESULTS_DIR/scene.html)")
     pe.add_argument("--fps", type=_number(int, 1, 120), default=None,
                     help="animation frame rate, 1..120 (default: the run's scene_fps)")
+    add_common(pe)
     pe.set_defaults(func=_export)
 
     pp_ = sub.add_parser("plan", help="plan the reference trajectory of a scenario only")
-    pp_.add_argument("config")
-    pp_.add_argument("--out", default=None, help="folder for plan.json and path.png")
-    pp_.add_argument("--quiet", action="store_true")
+    pp_.add_argument("config", help="scenario TOML with a [reference] table (path or bundled name)")
+    add_common(pp_, out="folder for plan.json and path.png (default <outputs.dir>/<scenario>-plan-<timestamp>)")
     pp_.set_defaults(func=_plan)
 
     pt = sub.add_parser("tune", help="Harmony-Search one controller's gains on the paper's cost (eq. 52)")
@@ -329,20 +379,26 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--iterations", type=_number(int, 0, 1_000_000), default=105, help="improvisations")
     pt.add_argument("--bound", action="append", default=[], metavar="GAIN=LO:HI",
                     help="search box of one gain (repeatable; default: one decade around the config's gains)")
-    pt.add_argument("--out", default=None, help="write tuning.json here (a folder)")
+    add_common(pt, out="folder for tuning.json (default <outputs.dir>/<scenario>-tune-<label>-<timestamp>)")
     pt.set_defaults(func=_tune)
+
     pg = sub.add_parser("optimize-gait", help="optimise a walking gait (direct collocation, IPOPT)")
-    pg.add_argument("config", help="gait config (path or bundled name)")
-    pg.add_argument("--out", default=None, help="folder for gait.json, trajectory.npz, plots and scene")
+    pg.add_argument("config", help="gait config (path or bundled name, e.g. walker_gait, kelly5_hs25)")
+    add_common(pg, out="folder for gait.json, trajectory.npz, plots, scene and solver.log (default "
+               "<outputs.dir>/<scenario>-<timestamp>)")
     pg.set_defaults(func=_optimize_gait)
     pm = sub.add_parser("export-mjcf", help="write the MuJoCo MJCF of a robot (loops as connect/weld equalities)")
     pm.add_argument("urdf", help="URDF path or bundled robot name")
-    pm.add_argument("--out", default=None, help="MJCF file or folder (default ./<robot>.xml)")
-    pm.add_argument("--integrator", choices=["Euler", "RK4", "implicit", "implicitfast"], default="Euler")
+    pm.add_argument("--out", default=None, metavar="FILE", help="MJCF file or folder (default ./<robot>.xml)")
+    pm.add_argument("--force", action="store_true", help="overwrite an existing MJCF file (refused otherwise)")
+    pm.add_argument("--integrator", choices=["Euler", "RK4", "implicit", "implicitfast"], default="Euler",
+                    help="MuJoCo integrator written into <option> (default Euler)")
     pm.add_argument("--dt", type=_number(float, 1e-7, 1.0), default=1e-3, help="MuJoCo timestep [s]")
+    add_common(pm)
     pm.set_defaults(func=_export_mjcf)
+
     pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
-    pl.add_argument("--json", action="store_true", help="machine-readable output")
+    add_common(pl)
     pl.set_defaults(func=_list)
     return p
 

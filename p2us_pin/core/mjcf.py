@@ -199,13 +199,18 @@ def mjcf_string(robot, *, spring=None, integrator: str = "Euler", timestep: floa
     return out + "</mujoco>\n"
 
 
-def write_mjcf(robot, out: str | Path | None = None, **kw) -> Path:
-    """Write :func:`mjcf_string` to ``out`` (default ``<robot name>.xml`` in the working folder)."""
+def write_mjcf(robot, out: str | Path | None = None, *, force: bool = False, **kw) -> Path:
+    """Write :func:`mjcf_string` to ``out`` (default ``<robot name>.xml`` in the working folder; a
+    folder gets ``<robot name>.xml`` inside). An existing file is replaced only with ``force``; the
+    write is atomic (temporary file + rename)."""
+    from .files import atomic_write
+
     path = Path(out) if out is not None else Path(f"{robot.name}.xml")
     if path.is_dir():
         path = path / f"{robot.name}.xml"
-    path.write_text(mjcf_string(robot, **kw))
-    return path
+    if path.exists() and not force:
+        raise ConfigError(f"{path} exists; pass --force (force=True) to overwrite it")
+    return atomic_write(path, mjcf_string(robot, **kw), "MJCF file")
 
 
 def mujoco_model(robot, **kw):

@@ -96,7 +96,10 @@ def jsonable(obj):
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(jsonable(data), indent=2) + "\n")
+    """``data`` as indented JSON, written atomically (NaN as null, inf as "inf")."""
+    from .files import atomic_write
+
+    atomic_write(Path(path), json.dumps(jsonable(data), indent=2) + "\n", Path(path).name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -235,6 +238,8 @@ def load_results(directory: str | Path) -> Results:
     config = _check_config(cpath, read_toml_text(cpath, "config.toml")) if is_file(cpath) else {}
     logs = {}
     for label, run in runs.items():
+        if isinstance(run, dict) and "file" not in run:  # a run whose record is not a SimulationLog (a gait,
+            continue                                     # a walk): its files are the kind's own
         name = run.get("file") if isinstance(run, dict) else None
         if not isinstance(name, str) or Path(name).name != name or not name:
             raise FileError(f"cannot read {show_path(mpath)}: runs.{label} names no time-series file in the folder; "
