@@ -4,6 +4,7 @@ loop-consistent state, gravitational potential energy and closed loops -- to 1e-
 
 from __future__ import annotations
 
+import json
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -69,3 +70,11 @@ def test_cli_writes_the_file_and_refuses_rolling_wheels(tmp_path, capsys):
     assert main(["export-mjcf", "diffdrive", "--out", str(tmp_path / "d.xml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "rolling" in err[0] and "MJCF" in err[0]
+    # an existing file is never overwritten silently: refused in one line, replaced with --force
+    before = out.read_text()
+    assert main(["export-mjcf", "p2us", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--force" in err[0] and out.read_text() == before
+    assert main(["export-mjcf", "p2us", "--out", str(out), "--force", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"mjcf": str(out)}
+    assert out.read_text() != before and not list(tmp_path.glob(".*.part"))
