@@ -50,6 +50,16 @@ def tune(config_or_path: Any, label: str, **kw) -> dict:
     return tune_scenario(coerce_config(config_or_path), label, **kw)
 
 
+def sweep(config_or_path: Any, out: str | os.PathLike | None = None, *, executor: str = "serial",
+          workers: int | None = None, scheduler: str | None = None, progress: bool = False):
+    """Run or resume the ``[sweep]`` of a scenario file (``p2us-pin sweep``); see :mod:`p2us_pin.core.sweep`.
+    Returns a :class:`~p2us_pin.core.sweep.SweepResult` (``table``, ``summary``, ``out``...)."""
+    from .core.sweep import run_sweep
+
+    return run_sweep(config_or_path, out, executor=executor, workers=workers, scheduler=scheduler,
+                     progress=progress)
+
+
 def list_registered() -> dict:
     """Bundled robots and configs, registered controllers, scenario kinds, reference kinds and sources."""
     from .controllers.registry import CONTROLLERS
@@ -63,4 +73,4 @@ def list_registered() -> dict:
 
 
 __all__ = ["RunSpec", "Results", "coerce_config", "execute", "list_registered", "load_config", "load_results",
-           "run", "run_one", "tune", "validate_config"]
+           "run", "run_one", "sweep", "tune", "validate_config"]

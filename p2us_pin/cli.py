@@ -271,6 +271,17 @@ def _list(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .api import sweep
+
+    res = sweep(_config_arg(args.config), args.out, executor=args.executor, workers=args.workers,
+                scheduler=args.scheduler, progress=not args.quiet)
+    print((Path(res.out) / "report.md").read_text())
+    print(f"{res.total} runs ({res.computed} computed now, {res.total - res.computed} already done) in "
+          f"{res.wall_s:.1f} s\nresults: {res.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -327,6 +338,18 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("config", help="gait config (path or bundled name)")
     pg.add_argument("--out", default=None, help="folder for gait.json, trajectory.npz, plots and scene")
     pg.set_defaults(func=_optimize_gait)
+    psw = sub.add_parser("sweep", help="run or resume the [sweep] of a scenario file (grid and seeded random axes)")
+    psw.add_argument("config", help="scenario TOML with a [sweep] table (path or bundled name)")
+    psw.add_argument("--executor", choices=["serial", "processes", "dask"], default="serial",
+                     help="serial (default), a local process pool, or dask.distributed")
+    psw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="dask scheduler of an existing cluster (tcp://host:8786); default: a LocalCluster")
+    psw.add_argument("--workers", type=_number(int, 1, 4096), default=None,
+                     help="worker processes of the local pool / LocalCluster (default: one per core)")
+    psw.add_argument("--out", default=None, help="sweep folder (default <outputs.dir>/sweep-<scenario>); "
+                     "re-running into it resumes")
+    psw.add_argument("--quiet", action="store_true", help="no progress bar")
+    psw.set_defaults(func=_sweep)
     pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
     pl.add_argument("--json", action="store_true", help="machine-readable output")
     pl.set_defaults(func=_list)

@@ -191,13 +191,30 @@ def plan(cfg, nominal, progress: bool = False):
     from .progress import busy
     from .references import plan as plan_ref
 
+    import copy
+    import json
+
     ref = cfg.reference
     seed = getattr(getattr(ref, "hsa", None), "seed", None)
     seed = int(cfg.scenario.seed if seed is None else seed)
+    # planning is a pure function of the reference table, the robot and the seed: memoised in this
+    # process, so a sweep that varies anything else plans once
+    memo_key = json.dumps([ref.model_dump(mode="json"), str(cfg.robot.urdf), cfg.robot.plant_scale, seed],
+                          sort_keys=True, default=str)
+    if memo_key in _PLANS:
+        res, summary = _PLANS[memo_key]
+        return res, copy.deepcopy(summary)
     label = f"planning ({ref.kind})"
     with busy(label, progress):
         res = plan_ref(nominal, ref, seed, progress)
-    return res, res.summary(ref.kind)
+    summary = res.summary(ref.kind)
+    if len(_PLANS) > 32:
+        _PLANS.clear()
+    _PLANS[memo_key] = (res, copy.deepcopy(summary))
+    return res, summary
+
+
+_PLANS: dict = {}
 
 
 def sim_settings(cfg) -> dict:
