@@ -266,10 +266,13 @@ class Sweep:
         return list(self.section.grid)
 
 
-def _validate(raw: dict, source, what: str):
+def _validate(raw: dict, source, what: str, settings: dict | None = None):
+    """Validate ``raw`` (with ``settings`` applied) as a scenario; errors prefixed with ``[sweep] what``."""
     from .config.loader import validate_config
 
     try:
+        if settings:
+            raw = apply(raw, settings)
         return validate_config(raw, source=source)
     except ConfigError as exc:
         msg = str(exc)
@@ -316,17 +319,20 @@ def load_sweep(config: Any) -> Sweep:
         raise ConfigError(prefix + "sweep." + validation_message(exc)) from None
     base = _validate(raw, source, "base scenario")
     for k in list(section.grid) + list(section.random):
-        parse_key(k)
+        try:
+            parse_key(k)
+        except ConfigError as exc:
+            raise ConfigError(f"{prefix}[sweep] {exc}") from None
     # every grid value, a draw of every random axis, every case: applied one at a time and validated
     for k, vals in section.grid.items():
         for v in vals:
-            _validate(apply(raw, {k: v}), source, f"axis {k!r} = {json.dumps(jsonable(v))[:60]}")
+            _validate(raw, source, f"axis {k!r} = {json.dumps(jsonable(v))[:60]}", {k: v})
     if section.random:
         d = draws_for(section, 0)
         for k, v in d.items():
-            _validate(apply(raw, {k: v}), source, f"random axis {k!r} (drawn {json.dumps(jsonable(v))[:60]})")
+            _validate(raw, source, f"random axis {k!r} (drawn {json.dumps(jsonable(v))[:60]})", {k: v})
     for c in section.cases:
-        _validate(apply(raw, c.set), source, f"case {c.name!r}")
+        _validate(raw, source, f"case {c.name!r}", c.set)
     if section.labels and hasattr(base, "controllers"):
         labels = [c.display for c in base.controllers]
         for lab in section.labels:
@@ -674,11 +680,13 @@ def run_sweep(config: Any, out: str | os.PathLike | None = None, *, executor: st
     ex = make_executor(executor, workers, scheduler) if isinstance(executor, str) else executor
     base_cfg = _validate(sweep.raw, sweep.source, "base scenario")
     out = Path(out) if out is not None else Path(getattr(getattr(base_cfg, "outputs", None), "dir", "results")) / f"sweep-{sweep.name}"
+    registry.import_plugins(getattr(base_cfg.scenario, "plugins", ()) or ())
+    # every scenario prepared (gains, reference, plant checked) before the folder exists or anything runs
+    specs, table_rows = plan_runs(sweep, None, progress)
     with file_errors(out, "create the sweep folder"):
         ensure_dir(out, "the sweep folder")
     (out / "records").mkdir(exist_ok=True)
     (out / "timing").mkdir(exist_ok=True)
-    registry.import_plugins(getattr(base_cfg.scenario, "plugins", ()) or ())
     computed = [0]
 
     def done_cb(folder: str, bar):
@@ -705,7 +713,7 @@ def run_sweep(config: Any, out: str | os.PathLike | None = None, *, executor: st
                 bar.close()
             done = read_records(out / "tuning")
             tuned = {s.label: {k: v for k, v in done[s.key]["gains"].items()} for s in tspecs}
-        specs, table_rows = plan_runs(sweep, tuned, progress)
+            specs, table_rows = plan_runs(sweep, tuned, progress)
         done = read_records(out / "records")
         todo = [s for s in specs if s.key not in done]
         bar = _bar(len(specs), len(specs) - len(todo), "sweep runs", progress)
