@@ -655,9 +655,14 @@ def plan_runs(sweep: Sweep, tuned: dict | None = None, progress: bool = False):
                 ctrls = raw.get("controllers", [])
                 i = _element(ctrls, lab, "controllers")
                 ctrls[i]["gains"] = {**ctrls[i].get("gains", {}), **gains}
-            cfg = _validate(raw, sweep.source, f"scenario {row.index} ({row.settings})")
+            what = f"scenario {row.index} ({', '.join(f'{k} = {json.dumps(jsonable(v))[:40]}' for k, v in row.settings.items()) or 'base'})"
+            cfg = _validate(raw, sweep.source, what)
             kind = registry.get_kind(cfg.scenario.kind)
-            prepared = kind.prepare(cfg)
+            try:
+                prepared = kind.prepare(cfg)
+            except ConfigError as exc:
+                prefix = f"{Path(sweep.source).name}: " if sweep.source else ""
+                raise ConfigError(f"{prefix}[sweep] {what}: {exc}") from None
             for s in prepared.specs:
                 if labels and s.label not in labels:
                     continue
