@@ -119,9 +119,17 @@ class RandomAxis(Strict):
 
 
 class CaseSection(Strict):
+    """One named case: fixed overrides ``set``; ``random``: true (every random axis), false (none: one
+    repeat) or a list of the random axes drawn for this case (the others keep the file's value)."""
+
     name: str = Field(min_length=1)
     set: dict[str, Any] = Field(default_factory=dict)
-    random: bool = True
+    random: bool | list[str] = True
+
+    def drawn(self, axes) -> list[str]:
+        if self.random is True:
+            return list(axes)
+        return [a for a in axes if self.random and a in self.random]
 
 
 class TuneSection(Strict):
@@ -158,6 +166,12 @@ class SweepSection(Strict):
         both = set(self.grid) & set(self.random)
         if both:
             raise ValueError(f"axis {sorted(both)[0]!r} is both a grid and a random axis")
+        for c in self.cases:
+            if isinstance(c.random, list):
+                bad = [a for a in c.random if a not in self.random]
+                if bad:
+                    raise ValueError(f"case {c.name!r}: random = {c.random}: {bad[0]!r} is not a random axis"
+                                     f"{did_you_mean(bad[0], self.random)} (random axes: {', '.join(self.random)})")
         names = [c.name for c in self.cases]
         if len(set(names)) != len(names):
             raise ValueError(f"cases: names must be distinct, got {names}")
@@ -356,13 +370,15 @@ def enumerate_rows(section: SweepSection) -> list[Row]:
     points = [dict(zip(grid_keys, vals)) for vals in itertools.product(*section.grid.values())] or [{}]
     rows = []
     for case in cases:
-        reps = section.repeats if (case.random and section.random) else 1
+        drawn = case.drawn(section.random)
+        reps = section.repeats if drawn else 1
         for point in points:
             for r in range(reps):
                 i = len(rows)
                 draws = {}
-                if case.random and section.random:
-                    draws = draws_for(section, r if section.paired else i)
+                if drawn:  # every axis drawn from the child, the case keeps its own: common random numbers
+                    full = draws_for(section, r if section.paired else i)
+                    draws = {k: full[k] for k in drawn}
                 settings = {**case.set, **point, **draws}
                 rows.append(Row(i, None if not section.cases else case.name, point, r, draws, settings))
     return rows

@@ -142,8 +142,10 @@ def write_outputs(out: Path, sweep, table_rows, records: dict, timing: dict, tun
     if sec.random:
         lines += ["random: " + "; ".join(f"`{k}` ~ {ax.model_dump(exclude_none=True, exclude_defaults=True)}" for k, ax in sec.random.items()), ""]
     if sec.cases:
-        lines += ["cases: " + "; ".join(f"`{c.name}` ({'random draws' if c.random else 'fixed'}: "
-                                         f"{', '.join(c.set) or 'base'})" for c in sec.cases), ""]
+        lines += ["cases:", ""] + [f"* `{c.name}`: " + (", ".join(f"`{k}` = {json.dumps(jsonable(v))[:80]}"
+                                                              for k, v in c.set.items()) or "the base scenario")
+                                   + (f"; drawn: {', '.join(c.drawn(sec.random))}" if c.drawn(sec.random) else "; no draws")
+                                   for c in sec.cases] + [""]
     if tuned:
         lines += ["## Tuned gains (Harmony Search, [sweep.tune])", ""]
         for lab, g in tuned.items():
