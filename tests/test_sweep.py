@@ -210,3 +210,54 @@ def test_dask_survives_a_worker_killed_mid_run(tmp_path, cluster):
     assert res.total == 12 and len(recs) == 12
     serial = run_sweep(cfg, tmp_path / "serial")  # marker exists now: the serial run does not crash
     assert read_records(tmp_path / "serial" / "records") == recs
+
+
+def test_cases_draw_their_own_subset_of_the_random_axes(tmp_path):
+    extra = """
+[[sweep.cases]]
+name = "fixed"
+random = false
+set = { "oscillator.omega" = 3.0 }
+[[sweep.cases]]
+name = "seeds_only"
+random = ["oscillator.noise_seed"]
+[[sweep.cases]]
+name = "all"
+"""
+    sw = load_sweep(write(tmp_path, TOY, extra=extra))
+    by = {}
+    for r in sw.rows:
+        by.setdefault(r.case, []).append(r)
+    assert len(by["fixed"]) == 2 and all(r.draws == {} and r.settings["oscillator.omega"] == 3.0 for r in by["fixed"])
+    assert len(by["seeds_only"]) == len(by["all"]) == 2 * 3
+    for a, b in zip(by["seeds_only"], by["all"]):  # common random numbers across cases
+        assert a.draws == {"oscillator.noise_seed": b.draws["oscillator.noise_seed"]}
+    with pytest.raises(ConfigError, match="did you mean 'oscillator.noise_seed'"):
+        load_sweep(write(tmp_path, TOY, "bad.toml", extra.replace('["oscillator.noise_seed"]', '["oscillator.noise_sed"]')))
+
+
+def test_tune_stage_tunes_each_label_once_and_the_runs_use_the_gains(tmp_path):
+    extra = """
+[sweep.tune]
+labels = ["FL"]
+horizon = 0.02
+hms = 2
+iterations = 2
+seed = 3
+"""
+    cfg = write(tmp_path, P2US.replace("repeats = 2", "repeats = 1").replace("[0.05, 50.0]", "[0.05]"), extra=extra)
+    res = run_sweep(cfg, tmp_path / "out")
+    tuned = res.tuned["FL"]
+    rec = next(iter(read_records(tmp_path / "out" / "tuning").values()))
+    assert rec["evaluations"] == 4 and rec["gains"] == tuned and rec["seed"] == 3
+    # the bound rule: one decade around the config's gains, searched in log10
+    assert rec["bounds"]["kp"] == pytest.approx([12.73752, 1273.752]) and 12.7 < tuned["kp"] < 1274
+    assert "Tuned gains" in (tmp_path / "out" / "report.md").read_text()
+    # the FL run's key includes the tuned gains: resume neither re-tunes nor re-runs
+    again = run_sweep(cfg, tmp_path / "out")
+    assert again.computed == 0 and again.tuned == res.tuned
+    from p2us_pin.core.sweep import plan_runs
+
+    specs, _ = plan_runs(load_sweep(cfg), res.tuned)
+    fl = next(s for s in specs if s.label == "FL")
+    assert fl.config["controllers"][0]["gains"] == tuned and fl.key in read_records(tmp_path / "out" / "records")

@@ -633,6 +633,7 @@ class SweepResult:
 
 
 def _tune_specs(sweep: Sweep, base_cfg) -> list[TuneSpec]:
+    from . import registry
     from .tuning import default_bounds
     from ..controllers.registry import lookup
 
@@ -651,7 +652,7 @@ def _tune_specs(sweep: Sweep, base_cfg) -> list[TuneSpec]:
                               f"{bad[0]!r}{did_you_mean(bad[0], cls.GAINS)}")
         settings = {"horizon": t.horizon, "hms": t.hms, "iterations": t.iterations, "du_weight": t.du_weight,
                     "seed": t.seed, "fixed": list(t.fixed), "bounds": bounds, "decades": t.decades}
-        specs.append(TuneSpec(conf, lab, settings, tuple(getattr(base_cfg.scenario, "plugins", ()) or ())))
+        specs.append(TuneSpec(conf, lab, settings, registry.get_kind(base_cfg.scenario.kind).plugins(base_cfg)))
     return specs
 
 
