@@ -652,8 +652,21 @@ def _tune_specs(sweep: Sweep, base_cfg) -> list[TuneSpec]:
                               f"{bad[0]!r}{did_you_mean(bad[0], cls.GAINS)}")
         settings = {"horizon": t.horizon, "hms": t.hms, "iterations": t.iterations, "du_weight": t.du_weight,
                     "seed": t.seed, "fixed": list(t.fixed), "bounds": bounds, "decades": t.decades}
-        specs.append(TuneSpec(conf, lab, settings, registry.get_kind(base_cfg.scenario.kind).plugins(base_cfg)))
+        specs.append(TuneSpec(conf, lab, settings,
+                              (*registered_modules(), *registry.get_kind(base_cfg.scenario.kind).plugins(base_cfg))))
     return specs
+
+
+def registered_modules() -> tuple[str, ...]:
+    """Modules of every family, scenario kind, reference kind and comparison source registered in this
+    process: a worker imports them all before its first run, so it knows what the client knows (a
+    tracking file's ``kind = "hsa"`` reference is registered by a family, not by the tracking kind)."""
+    from . import registry
+
+    mods = [f.module for f in registry.FAMILIES.values()]
+    for table in (registry.SCENARIO_KINDS, registry.REFERENCE_KINDS, registry.COMPARISONS):
+        mods += [getattr(v, "module", "") for v in table.values()]
+    return tuple(dict.fromkeys(m for m in mods if m and m != "__main__"))
 
 
 def plan_runs(sweep: Sweep, tuned: dict | None = None, progress: bool = False):
@@ -665,6 +678,7 @@ def plan_runs(sweep: Sweep, tuned: dict | None = None, progress: bool = False):
     specs: dict[str, RunSpec] = {}
     table_rows = []
     labels = sweep.section.labels
+    mods = registered_modules()
     with busy(f"planning {len(sweep.rows)} sweep scenario(s)", progress):
         for row in sweep.rows:
             raw = apply(sweep.raw, row.settings)
@@ -683,8 +697,8 @@ def plan_runs(sweep: Sweep, tuned: dict | None = None, progress: bool = False):
             for s in prepared.specs:
                 if labels and s.label not in labels:
                     continue
-                if s.key not in specs:
-                    specs[s.key] = replace(s, index=len(specs))
+                if s.key not in specs:  # (plugins are not part of the key)
+                    specs[s.key] = replace(s, index=len(specs), plugins=tuple(dict.fromkeys((*mods, *s.plugins))))
                 table_rows.append((row, s.key, s.label))
     return list(specs.values()), table_rows
 
