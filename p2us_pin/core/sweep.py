@@ -296,6 +296,19 @@ def _validate(raw: dict, source, what: str, settings: dict | None = None):
         raise ConfigError(f"{prefix}[sweep] {what}: {msg}") from None
 
 
+def check_sweep_table(sw) -> SweepSection:
+    """The ``[sweep]`` table validated on its own (unknown keys with did-you-mean, types, ranges)."""
+    from .config.base import check_keys
+
+    if not isinstance(sw, dict):
+        raise ConfigError(f"sweep = {sw!r}: must be a table ([sweep])")
+    check_keys(SweepSection, sw, ("sweep",))
+    try:
+        return SweepSection.model_validate(sw)
+    except ValidationError as exc:
+        raise ConfigError("sweep." + validation_message(exc)) from None
+
+
 def draws_for(section: SweepSection, child: int) -> dict:
     """Random axis values of SeedSequence child ``child`` (axes in file order)."""
     if not section.random:
@@ -323,14 +336,9 @@ def load_sweep(config: Any) -> Sweep:
                           "(see docs/sweeps.md)")
     sw = raw.pop("sweep")
     try:
-        from .config.base import check_keys
-
-        check_keys(SweepSection, sw, ("sweep",))
-        section = SweepSection.model_validate(sw)
+        section = check_sweep_table(sw)
     except ConfigError as exc:
         raise ConfigError(prefix + str(exc)) from None
-    except ValidationError as exc:
-        raise ConfigError(prefix + "sweep." + validation_message(exc)) from None
     base = _validate(raw, source, "base scenario")
     for k in list(section.grid) + list(section.random):
         try:

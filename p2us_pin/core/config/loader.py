@@ -53,6 +53,11 @@ def validate_config(raw: Any, source: str | os.PathLike | None = None, check: bo
     try:
         if not isinstance(raw, dict):
             raise ConfigError(f"a scenario must be a table of tables, got {type(raw).__name__}")
+        if "sweep" in raw:  # a sweep file: [sweep] is checked here; the rest is the base scenario
+            from ..sweep import check_sweep_table
+
+            check_sweep_table(raw["sweep"])
+            raw = {k: v for k, v in raw.items() if k != "sweep"}
         sc = raw.get("scenario", {})
         if isinstance(sc, dict):
             registry.import_plugins(sc.get("plugins", []))
