@@ -84,7 +84,7 @@ def plot_axes(out: Path, sweep, summary, mets) -> list[str]:
     """One figure per (metric, numeric grid axis): mean per label (and case) with a +-std band."""
     axes = [a for a in sweep.section.grid if all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                  for v in sweep.section.grid[a])]
-    if not axes or not mets:
+    if not mets or not (axes or sweep.section.cases):
         return []
     import matplotlib
 
@@ -93,6 +93,27 @@ def plot_axes(out: Path, sweep, summary, mets) -> list[str]:
 
     files = []
     (out / "plots").mkdir(exist_ok=True)
+    if sweep.section.cases and not sweep.section.grid:  # cases only: bars per case and label, +-std whiskers
+        cases = list(dict.fromkeys(summary["case"]))
+        labels = list(dict.fromkeys(summary["label"]))
+        w = 0.8 / max(len(labels), 1)
+        for m in mets:
+            fig, ax = plt.subplots(figsize=(max(5.5, 0.9 * len(cases)), 3.6))
+            for j, lab in enumerate(labels):
+                g = summary[summary["label"] == lab].set_index("case").reindex(cases)
+                x = np.arange(len(cases)) + (j - (len(labels) - 1) / 2) * w
+                ax.bar(x, g[f"{m}_mean"], w, yerr=g[f"{m}_std"], capsize=2, label=str(lab))
+            ax.set_xticks(np.arange(len(cases)), cases, rotation=30, ha="right", fontsize=8)
+            ax.set_ylabel(f"{m} (mean ± std over repeats)")
+            if (summary[f"{m}_mean"] > 0).all():
+                ax.set_yscale("log")
+            ax.legend(fontsize=7)
+            ax.grid(alpha=0.3, axis="y")
+            fig.tight_layout()
+            name = f"plots/{m}_by_case.png"
+            fig.savefig(out / name, dpi=100)
+            plt.close(fig)
+            files.append(name)
     for ax_key in axes:
         others = [g for g in (["case"] if sweep.section.cases else []) + list(sweep.section.grid) if g != ax_key]
         for m in mets:
