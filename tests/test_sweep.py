@@ -181,7 +181,7 @@ def test_process_pool_survives_a_worker_killed_mid_run(tmp_path):
 def cluster():
     from dask.distributed import LocalCluster
 
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50)
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=50)
     yield c
     c.close()
 

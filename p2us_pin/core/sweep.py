@@ -540,8 +540,10 @@ class DaskSweepExecutor:
             self.workers = len(self._client.scheduler_info().get("workers", {})) or self.workers
         else:
             os.environ.update(THREAD_ENV)
+            # scheduler and workers on 127.0.0.1 only: a scheduler runs whatever pickled task it is sent
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, env=dict(THREAD_ENV), silence_logs=40)
+                                         host="127.0.0.1", dashboard_address="127.0.0.1:0", env=dict(THREAD_ENV),
+                                         silence_logs=40)
             self._client = Client(self._cluster)
         return self._client
 
