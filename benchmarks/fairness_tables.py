@@ -32,7 +32,7 @@ def main(folder: str) -> None:
     t = pd.read_parquet(out / "runs.parquet") if (out / "runs.parquet").exists() else pd.read_csv(out / "runs.csv")
     tuning = [json.loads(p.read_text()) for p in sorted((out / "tuning").glob("*.json"))]
     print("### Tuned gains (equal Harmony Search)\n")
-    print("| controller | gains (Table 2 -> tuned) | evaluations | penalised | objective Table 2 -> tuned | wall [s] |")
+    print("| controller | tuned gains | evaluations | penalised | objective Table 2 -> tuned | wall [s] |")
     print("|---|---|---|---|---|---|")
     timing = {p.stem: json.loads(p.read_text()) for p in (out / "timing").glob("tune-*.json")}
     for r in sorted(tuning, key=lambda r: LABELS.index(r["label"]) if r["label"] in LABELS else 9):

@@ -740,7 +740,8 @@ def run_sweep(config: Any, out: str | os.PathLike | None = None, *, executor: st
             timing = res.pop("_timing", {})
             write_atomic(out / folder / f"{item.key}.json", res)
             write_atomic(out / "timing" / f"{item.key}.json", {**timing, "key": item.key, "executor": ex.name})
-            computed[0] += 1
+            if folder == "records":
+                computed[0] += 1
             if bar is not None:
                 bar.update(1)
             if on_record is not None:
