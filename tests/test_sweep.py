@@ -169,6 +169,7 @@ def test_resume_after_interrupt_gives_exactly_n_records(tmp_path):
     assert run_sweep(cfg, out).computed == 0
 
 
+@pytest.mark.slow  # ~6-13 s: two spawned workers import every family (the dask variant below runs by default)
 def test_process_pool_survives_a_worker_killed_mid_run(tmp_path):
     marker = tmp_path / "killed"
     cfg = write(tmp_path, TOY, extra=f'\n[fault]\nmarker = "{marker}"\nlabel = "stiff"\n')
@@ -236,6 +237,7 @@ name = "all"
         load_sweep(write(tmp_path, TOY, "bad.toml", extra.replace('["oscillator.noise_seed"]', '["oscillator.noise_sed"]')))
 
 
+@pytest.mark.slow  # ~5-10 s (the P2US fairness sweep exercises the same stage at full size)
 def test_tune_stage_tunes_each_label_once_and_the_runs_use_the_gains(tmp_path):
     extra = """
 [sweep.tune]
