@@ -61,6 +61,16 @@ def export_mjcf(urdf: Any, out: str | os.PathLike | None = None, **kw):
     return write_mjcf(robot, out, **kw)
 
 
+def sweep(config_or_path: Any, out: str | os.PathLike | None = None, *, executor: str = "serial",
+          workers: int | None = None, scheduler: str | None = None, progress: bool = False):
+    """Run or resume the ``[sweep]`` of a scenario file (``p2us-pin sweep``); see :mod:`p2us_pin.core.sweep`.
+    Returns a :class:`~p2us_pin.core.sweep.SweepResult` (``table``, ``summary``, ``out``...)."""
+    from .core.sweep import run_sweep
+
+    return run_sweep(config_or_path, out, executor=executor, workers=workers, scheduler=scheduler,
+                     progress=progress)
+
+
 def list_registered() -> dict:
     """Bundled robots and configs, registered controllers, scenario kinds, reference kinds and sources."""
     from .controllers.registry import CONTROLLERS
@@ -73,5 +83,5 @@ def list_registered() -> dict:
             "families": {k: f.description for k, f in sorted(registry.FAMILIES.items())}}
 
 
-__all__ = ["RunSpec", "Results", "coerce_config", "execute", "export_mjcf", "list_registered", "load_config", "load_results",
-           "run", "run_one", "tune", "validate_config"]
+__all__ = ["RunSpec", "Results", "coerce_config", "execute", "export_mjcf", "list_registered", "load_config",
+           "load_results", "run", "run_one", "sweep", "tune", "validate_config"]

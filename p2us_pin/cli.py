@@ -323,6 +323,21 @@ def _list(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .api import sweep
+
+    res = sweep(_config_arg(args.config), args.out, executor=args.executor, workers=args.workers,
+                scheduler=args.scheduler, progress=not args.quiet)
+    if args.json:
+        print(json.dumps({"out": str(res.out), "runs": res.total, "computed": res.computed, "wall_s": res.wall_s}))
+        return 0
+    if not args.quiet:
+        print((Path(res.out) / "report.md").read_text())
+    print(f"{res.total} runs ({res.computed} computed now, {res.total - res.computed} already done) in "
+          f"{res.wall_s:.1f} s\nresults: {res.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Every subcommand: help on each argument, ``--quiet`` everywhere, ``--json`` wherever it prints
     a result, ``--out`` (default under ``results/``) and ``--force`` wherever it writes a folder
@@ -397,6 +412,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_common(pm)
     pm.set_defaults(func=_export_mjcf)
 
+    psw = sub.add_parser("sweep", help="run or resume the [sweep] of a scenario file (grid and seeded random axes)")
+    psw.add_argument("config", help="scenario TOML with a [sweep] table (path or bundled name)")
+    psw.add_argument("--executor", choices=["serial", "processes", "dask"], default="serial",
+                     help="serial (default), a local process pool, or dask.distributed")
+    psw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="dask scheduler of an existing cluster (tcp://host:8786); default: a LocalCluster")
+    psw.add_argument("--workers", type=_number(int, 1, 4096), default=None,
+                     help="worker processes of the local pool / LocalCluster (default: one per core)")
+    psw.add_argument("--out", default=None, help="sweep folder (default <outputs.dir>/sweep-<scenario>); "
+                     "re-running into it resumes")
+    add_common(psw)
+    psw.set_defaults(func=_sweep)
     pl = sub.add_parser("list", help="bundled robots and configs, controllers, scenario kinds, comparison sources")
     add_common(pl)
     pl.set_defaults(func=_list)
