@@ -151,6 +151,10 @@ def trajectory_of(ref_model, points, times, robot):
     """The trajectory object of a ``[reference]`` table's planned points (joint or task space)."""
     if getattr(ref_model, "SPACE", "task") == "joint":
         return JointTrajectory(points, times, robot)
+    if getattr(ref_model, "SPACE", "task") == "pose":
+        from .pose_reference import PoseTrajectory
+
+        return PoseTrajectory(points, times, robot, getattr(ref_model, "guess", None))
     return TaskTrajectory(points, times)
 
 
@@ -158,6 +162,10 @@ def reference_of(robot, traj, dt=None, duration=None):
     """t -> Reference for a joint- or task-space trajectory."""
     if getattr(traj, "space", "task") == "joint":
         return JointActuatedReference(robot, traj, dt, duration)
+    if getattr(traj, "space", "task") == "pose":
+        from .pose_reference import PoseActuatedReference
+
+        return PoseActuatedReference(robot, traj, dt, duration)
     from .trajectory import actuated_reference
 
     return actuated_reference(robot, traj, dt=dt, duration=duration)

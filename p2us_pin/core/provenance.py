@@ -27,7 +27,7 @@ UNITS = {
     "mean_dforce": "N/s (or N m/s): mean |dF/dt|", "duration": "s", "wall_s": "s", "seed": "-",
     "objective": "problem-specific cost", "iterations": "-", "build_s": "s", "step_length_m": "m", "step_time_s": "s",
     "speed_mps": "m/s", "heel_strike_impulse_Ns": "N s", "peak_torques_Nm": "N m", "max_local_error": "state units",
-    "clearance": "m", "length": "m", "cost": "-", "collision": "m (penetration, 0 = none)",
+    "clearance": "m", "length": "m", "orientation_rms": "rad", "orientation_max": "rad", "cost": "-", "collision": "m (penetration, 0 = none)",
 }
 #: key suffix -> unit (longest suffix first)
 SUFFIX_UNITS = (

@@ -209,7 +209,7 @@ def check_reference(cfg, nominal) -> None:
     from .mobility import require_actuators
 
     require_actuators(nominal, "a tracking scenario")
-    if getattr(cfg.reference, "SPACE", "task") == "joint":  # checked by its planner (limits, assembly)
+    if getattr(cfg.reference, "SPACE", "task") in ("joint", "pose"):  # checked by its planner (limits, IK)
         return
     if nominal.nx != 3:
         raise ConfigError(f"reference: task-space references are 3-D positions; robot '{nominal.name}' has a "
@@ -278,6 +278,8 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)
     m = tracking_metrics(log)
+    if hasattr(ref_fn, "extra_metrics"):  # e.g. the orientation error of a 6-D pose reference [rad]
+        m.update(ref_fn.extra_metrics(log))
     if failure is not None:
         m["failure"] = f"{label}: {failure}"
     if hasattr(ctrl, "params"):
@@ -510,3 +512,4 @@ def format_metrics(metrics_by: dict[str, dict]) -> str:
 
 registry.register_kind(TrackingKind())
 from . import joint_reference as _joint_reference  # noqa: E402,F401  (registers reference kind "joint")
+from . import pose_reference as _pose_reference  # noqa: E402,F401  (registers reference kind "pose")
