@@ -188,6 +188,15 @@ def test_documented_examples_validate():
     raw = tomllib.loads(joint.replace("my_controllers:", "user_controllers:"))
     arm = validate_config({"scenario": {"name": "arm"}, **raw})
     assert arm.reference.kind == "joint" and arm.controllers[0].name == "user_controllers:ComputedTorque"
+    (pose,) = [b for b in blocks if 'kind = "pose"' in b]  # 6-D pose reference: validated and planned on the UR5
+    blocks.remove(pose)
+    pc = validate_config({"scenario": {"name": "pose"}, **tomllib.loads(pose.replace("my_controllers:", "user_controllers:"))})
+    assert pc.reference.kind == "pose" and len(pc.reference.points) == 3
+    from p2us_pin.core import registry
+    from p2us_pin.core.tracking import build_nominal
+
+    plan = registry.REFERENCE_KINDS["pose"].plan(build_nominal(pc), pc.reference)
+    assert plan.feasible and plan.info["min_singular_value"] > 1e-3
     assert len(blocks) == 5
     main = tomllib.loads(blocks[0])
     cfg = validate_config(main)
