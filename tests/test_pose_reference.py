@@ -42,6 +42,7 @@ def test_ur5_tracks_a_pose_spline_from_toml(tmp_path, capsys):
     assert ct["rms"] < 1e-4 and ct["max"] < 2.5e-4
     assert 0 < ct["orientation_rms"] < 1e-3 and ct["orientation_max"] < 2e-3
     assert m["units"]["orientation_rms"] == "rad"
+    assert "orientation_rms [rad]" in (out / "report.md").read_text()
     # the joint reference's forward kinematics (Pinocchio, directly) is the interpolated pose
     res = pp.load_results(out)
     log = res.logs["CT"]

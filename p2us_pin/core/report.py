@@ -61,10 +61,12 @@ def assumptions(source: str | None) -> list[str]:
 
 
 def metrics_table(metrics_by: dict[str, dict]) -> list[str]:
-    keys = [k for k in ("rms", "itae", "iase", "itase", "std", "max", "rms_force", "peak_force", "mean_dforce")
+    keys = [k for k in ("rms", "itae", "iase", "itase", "std", "max", "orientation_rms", "orientation_max",
+                        "rms_force", "peak_force", "mean_dforce")
             if any(k in m for m in metrics_by.values())]
     units = {"rms": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2", "std": "m", "max": "m",
-             "rms_force": "N", "peak_force": "N", "mean_dforce": "N/s"}
+             "orientation_rms": "rad", "orientation_max": "rad", "rms_force": "N", "peak_force": "N",
+             "mean_dforce": "N/s"}
     lines = ["| controller | " + " | ".join(f"{k} [{units[k]}]" for k in keys) + " |", "|---|" + "---|" * len(keys)]
     for lab, m in metrics_by.items():
         lines.append(f"| {lab} | " + " | ".join(_fmt(m.get(k)) for k in keys) + " |")

@@ -498,15 +498,16 @@ def scene_extras(cfg, traj, plan) -> dict:
 
 def format_metrics(metrics_by: dict[str, dict]) -> str:
     """A plain table of the main metrics per controller (used when there is no comparison source)."""
-    keys = ["rms", "itae", "iase", "itase", "std", "max", "rms_force", "peak_force"]
+    keys = ["rms", "itae", "iase", "itase", "std", "max", "orientation_rms", "rms_force", "peak_force"]
     keys = [k for k in keys if any(k in m for m in metrics_by.values())]
     units = {"rms": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2", "std": "m", "max": "m",
-             "rms_force": "N", "peak_force": "N"}  # efforts: N for prismatic actuators, N m for revolute ones
-    head = f"{'controller':<12}" + "".join(f"{k:>13}" for k in keys)
-    unit_row = f"{'':<12}" + "".join(f"{'[' + units[k] + ']':>13}" for k in keys)
+             "orientation_rms": "rad", "rms_force": "N", "peak_force": "N"}  # efforts: N for prismatic actuators, N m for revolute ones
+    w = {k: max(13, len(k) + 2) for k in keys}
+    head = f"{'controller':<12}" + "".join(f"{k:>{w[k]}}" for k in keys)
+    unit_row = f"{'':<12}" + "".join(f"{'[' + units[k] + ']':>{w[k]}}" for k in keys)
     lines = [head, unit_row, "-" * len(head)]
     for lab, m in metrics_by.items():
-        lines.append(f"{lab:<12}" + "".join(f"{float(m.get(k, np.nan)):>13.5g}" for k in keys))
+        lines.append(f"{lab:<12}" + "".join(f"{float(m.get(k, np.nan)):>{w[k]}.5g}" for k in keys))
     return "\n".join(lines)
 
 
