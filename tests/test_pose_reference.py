@@ -19,6 +19,9 @@ from p2us_pin.core.config import dumps_toml
 POSES = [[0.5857, 0.1814, 0.3906, 1.5708, 0.0, 2.6416], [0.58, 0.25, 0.37, 1.62, -0.1, 2.7],
          [0.5673, 0.3608, 0.3448, 1.6873, -0.2641, 2.8204]]
 GUESS = [0.0, -1.2, 1.2, 0.0, 0.5, 0.0]
+# the Panda (7 arm joints + 2 fingers: redundant, the IK takes the minimum-norm motion)
+PANDA_POSES = [[0.4854, 0.0, 0.491, -3.1401, -0.1, -0.0147], [0.5393, 0.1861, 0.4997, -3.0284, -0.1865, 0.1524]]
+PANDA_GUESS = [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8, 0.01, 0.01]
 USER = [{"name": "CT", "class": "user_controllers:ComputedTorque", "gains": {"wn": 25.0}}]
 
 
@@ -90,13 +93,15 @@ def test_interpolation_hits_the_waypoints_and_its_rates_are_the_derivatives():
         assert np.linalg.norm(w) > 0.1  # a real rotation is being checked
 
 
-def test_joint_rates_of_the_pose_reference():
-    """va, aa of the 6-D IK reference: the finite differences of its qa (and J va the frame twist)."""
+@pytest.mark.parametrize("robot, poses, guess", [("ur5", POSES, GUESS), ("panda", PANDA_POSES, PANDA_GUESS)])
+def test_joint_rates_of_the_pose_reference(robot, poses, guess):
+    """va, aa of the 6-D IK reference: the finite differences of its qa and va (the Panda's null-space
+    term of d(J^+)/dt included), J va the frame twist."""
     import p2us_pin as pp
     from p2us_pin.core.pose_reference import PoseIK, PoseReference, PoseTrajectory
 
-    r = pp.load_robot("example-robot-data:ur5")
-    ref = PoseReference.model_validate({"kind": "pose", "points": POSES, "duration": 0.3, "guess": GUESS})
+    r = pp.load_robot(f"example-robot-data:{robot}")
+    ref = PoseReference.model_validate({"kind": "pose", "points": poses, "duration": 0.3, "guess": guess})
     traj = PoseTrajectory(ref.canonical_points(), ref.times, r, ref.guess)
     from p2us_pin.core.joint_reference import reference_of
 
@@ -108,6 +113,22 @@ def test_joint_rates_of_the_pose_reference():
         assert np.allclose((rp.va - rm.va) / (2 * h), r0.aa, atol=1e-3 * max(1, np.abs(r0.aa).max()))
         J = PoseIK(r).jacobian(r.assemble(r0.qa))
         assert np.allclose(J @ r0.va, np.concatenate([traj.xd(t), traj.angular(t)[0]]), atol=1e-9)
+
+
+def test_redundant_panda_tracks_a_pose_spline(tmp_path):
+    import p2us_pin as pp
+
+    raw = scenario(PANDA_POSES, robot="example-robot-data:panda", guess=PANDA_GUESS)
+    res = pp.run(raw, out=tmp_path / "panda")
+    ct = res.metrics["controllers"]["CT"]
+    # measured 5.5e-5 m / 6.7e-5 m and 8.0e-5 rad / 1.2e-4 rad
+    assert ct["rms"] < 1e-4 and ct["orientation_rms"] < 3e-4 and ct["orientation_max"] < 5e-4
+    r = pp.load_robot("example-robot-data:panda")
+    d = r.model.createData()
+    pin.framesForwardKinematics(r.model, d, r.assemble(res.logs["CT"].qa_ref[-1]))
+    M = d.oMf[r.task_frame_id]
+    assert np.allclose(M.translation, PANDA_POSES[-1][:3], atol=1e-9)
+    assert np.linalg.norm(pin.log3(pin.rpy.rpyToMatrix(*PANDA_POSES[-1][3:]).T @ M.rotation)) < 1e-9
 
 
 def test_unreachable_pose_and_too_few_dof_are_refused_in_one_line(tmp_path, capsys):

@@ -184,13 +184,19 @@ class PoseIK:
         return q, float(np.abs(e).max())
 
     def rates(self, q, V, A) -> tuple[np.ndarray, np.ndarray]:
-        """(v, a) with J v = V and J a + Jdot v = A (J^+ for redundant robots)."""
+        """(v, a): v = J^+ V and a = d/dt (J^+ V) along q' = v, i.e. J a + Jdot v = A plus, for a
+        redundant robot (J of full row rank, N = I - J^+ J), the null-space term of d(J^+)/dt V:
+        a = J^+ (A - Jdot v) + N Jdot^T (J J^T)^-1 V (zero for six joints)."""
         J = self.jacobian(q)
         Jp = np.linalg.pinv(J)
         v = Jp @ V
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         dJ = pin.getFrameJacobianTimeVariation(self.model, self.data, self.fid, pin.LOCAL_WORLD_ALIGNED)
-        return v, Jp @ (A - dJ @ v)
+        a = Jp @ (A - dJ @ v)
+        if J.shape[1] > 6:
+            N = np.eye(J.shape[1]) - Jp @ J
+            a = a + N @ dJ.T @ np.linalg.solve(J @ J.T, V)
+        return v, a
 
 
 def require_pose_robot(robot) -> None:
