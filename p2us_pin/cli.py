@@ -272,7 +272,9 @@ def _plan(args) -> int:
     for k in ("cost", "length", "collision", "wall_s"):
         if summary.get(k) is not None:
             print(f"{k:<10} {summary[k]:.6g}{units[k]}")
-    print("points [m] " + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
+    what = {"joint": "points [rad or m] ", "pose": "points [x, y, z m; qx, qy, qz, qw] "}.get(
+        getattr(cfg.reference, "SPACE", "task"), "points [m] ")
+    print(what + json.dumps(np.round(np.asarray(summary["points"]), 5).tolist()))
     print(f"\nresults: {out} (plan.json, path.png)")
     return 0
 

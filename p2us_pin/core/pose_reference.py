@@ -18,7 +18,8 @@ Joint references by the 6-D numeric inverse kinematics: damped least squares on 
 e = [p(q) - p_d, log(R(q) R_d^T)] (world frame) with Pinocchio's frame Jacobian in
 ``LOCAL_WORLD_ALIGNED`` (linear velocity of the frame origin and angular velocity, both in world
 axes), dq = -J^T (J J^T + lambda^2 I)^-1 e, warm-started along the path (one continuous branch);
-va = J^+ [pd; omega], aa = J^+ ([pdd; alpha] - Jdot va). The tracking metrics gain
+va = J^+ [pd; omega], aa = d va/dt = J^+ ([pdd; alpha] - Jdot va) (+ the null-space term of
+d(J^+)/dt on a redundant robot, see :meth:`PoseIK.rates`). The tracking metrics gain
 ``orientation_rms`` and ``orientation_max`` [rad]: the geodesic angle |log(R_ref^T R)| of the task
 frame, next to the position error ``rms``/``max`` [m].
 """
