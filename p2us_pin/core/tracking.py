@@ -209,7 +209,7 @@ def check_reference(cfg, nominal) -> None:
     from .mobility import require_actuators
 
     require_actuators(nominal, "a tracking scenario")
-    if getattr(cfg.reference, "SPACE", "task") == "joint":  # checked by its planner (limits, assembly)
+    if getattr(cfg.reference, "SPACE", "task") in ("joint", "pose"):  # checked by its planner (limits, IK)
         return
     if nominal.nx != 3:
         raise ConfigError(f"reference: task-space references are 3-D positions; robot '{nominal.name}' has a "
@@ -295,6 +295,8 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)
     m = tracking_metrics(log)
+    if hasattr(ref_fn, "extra_metrics"):  # e.g. the orientation error of a 6-D pose reference [rad]
+        m.update(ref_fn.extra_metrics(log))
     if failure is not None:
         m["failure"] = f"{label}: {failure}"
     if hasattr(ctrl, "params"):
@@ -513,17 +515,19 @@ def scene_extras(cfg, traj, plan) -> dict:
 
 def format_metrics(metrics_by: dict[str, dict]) -> str:
     """A plain table of the main metrics per controller (used when there is no comparison source)."""
-    keys = ["rms", "itae", "iase", "itase", "std", "max", "rms_force", "peak_force"]
+    keys = ["rms", "itae", "iase", "itase", "std", "max", "orientation_rms", "rms_force", "peak_force"]
     keys = [k for k in keys if any(k in m for m in metrics_by.values())]
     units = {"rms": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2", "std": "m", "max": "m",
-             "rms_force": "N", "peak_force": "N"}  # efforts: N for prismatic actuators, N m for revolute ones
-    head = f"{'controller':<12}" + "".join(f"{k:>13}" for k in keys)
-    unit_row = f"{'':<12}" + "".join(f"{'[' + units[k] + ']':>13}" for k in keys)
+             "orientation_rms": "rad", "rms_force": "N", "peak_force": "N"}  # efforts: N for prismatic actuators, N m for revolute ones
+    w = {k: max(13, len(k) + 2) for k in keys}
+    head = f"{'controller':<12}" + "".join(f"{k:>{w[k]}}" for k in keys)
+    unit_row = f"{'':<12}" + "".join(f"{'[' + units[k] + ']':>{w[k]}}" for k in keys)
     lines = [head, unit_row, "-" * len(head)]
     for lab, m in metrics_by.items():
-        lines.append(f"{lab:<12}" + "".join(f"{float(m.get(k, np.nan)):>13.5g}" for k in keys))
+        lines.append(f"{lab:<12}" + "".join(f"{float(m.get(k, np.nan)):>{w[k]}.5g}" for k in keys))
     return "\n".join(lines)
 
 
 registry.register_kind(TrackingKind())
 from . import joint_reference as _joint_reference  # noqa: E402,F401  (registers reference kind "joint")
+from . import pose_reference as _pose_reference  # noqa: E402,F401  (registers reference kind "pose")
