@@ -37,11 +37,10 @@ def lookup(name: str) -> type[Controller] | None:
 
 
 def import_controller(path: str) -> type[Controller]:
-    """The class named by ``"package.module:Class"`` (registered under that path on first use)."""
+    """The class named by ``"package.module:Class"``. Not added to :data:`CONTROLLERS` (the registry
+    holds the bundled laws only; Python's module cache makes a repeated import free)."""
     import importlib
 
-    if path in CONTROLLERS:
-        return CONTROLLERS[path]
     mod_name, _, cls_name = path.partition(":")
     if not mod_name or not cls_name:
         raise ValueError(f"'{path}': write a user controller as \"package.module:ClassName\"")
@@ -59,7 +58,6 @@ def import_controller(path: str) -> type[Controller]:
     if not (isinstance(obj, type) and issubclass(obj, Controller)):
         raise ValueError(f"'{path}' is not a Controller subclass (derive it from p2us_pin.controllers.base.Controller "
                          "and implement compute(t, dt, state, terms, ref))")
-    CONTROLLERS[path] = obj
     return obj
 
 
