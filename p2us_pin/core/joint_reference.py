@@ -19,7 +19,7 @@ from pydantic import model_validator
 
 from . import registry
 from .errors import ConfigError, P2usError
-from .references import PlanResult, ReferenceBase
+from .references import PlanResult, ReferenceBase, waypoint_times
 from .simulate import Reference
 from .trajectory import TaskTrajectory
 
@@ -45,14 +45,7 @@ class JointSpaceReference(ReferenceBase):
                 raise ValueError(f"points[{i}] has {len(p)} values, points[0] has {n}: one value per actuated joint")
             if not all(np.isfinite(p)):
                 raise ValueError(f"points[{i}] = {p}: values must be finite")
-        if self.times is None:
-            self.times = [self.duration * i / (len(self.points) - 1) for i in range(len(self.points))]
-        if len(self.times) != len(self.points):
-            raise ValueError(f"'times' has {len(self.times)} entries but 'points' has {len(self.points)}")
-        if self.times[0] != 0.0 or any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"'times' must start at 0 and increase strictly, got {self.times}")
-        if abs(self.times[-1] - self.duration) > 1e-12:
-            raise ValueError(f"times[-1] = {self.times[-1]} must equal duration = {self.duration}")
+        self.times = waypoint_times(len(self.points), self.times, self.duration)
         return self
 
 

@@ -47,6 +47,21 @@ def poses_within_budget(n: int, what: str) -> int:
     return n
 
 
+def waypoint_times(n: int, times: list | None, duration: float) -> list:
+    """The times [s] of ``n`` waypoints: ``times`` checked (as many as the points, from 0, strictly
+    increasing, ending at ``duration``), or evenly spaced over ``duration`` when not given.
+    Raises ValueError (a config error with its key path) otherwise."""
+    if times is None:
+        return [duration * i / (n - 1) for i in range(n)]
+    if len(times) != n:
+        raise ValueError(f"'times' has {len(times)} entries but 'points' has {n}")
+    if times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+        raise ValueError(f"'times' must start at 0 and increase strictly, got {times}")
+    if abs(times[-1] - duration) > 1e-12:
+        raise ValueError(f"times[-1] = {times[-1]} must equal duration = {duration}")
+    return list(times)
+
+
 class ReferenceBase(Strict):
     """Keys every reference kind has: duration, the obstacle set and the path check settings."""
 
@@ -90,15 +105,7 @@ class SplineReference(ReferenceBase):
         for i, p in enumerate(self.points):
             if len(p) != 3:
                 raise ValueError(f"points[{i}] must have 3 coordinates, got {len(p)}")
-        if self.times is None:
-            n = len(self.points)
-            self.times = [self.duration * i / (n - 1) for i in range(n)]
-        if len(self.times) != len(self.points):
-            raise ValueError(f"'times' has {len(self.times)} entries but 'points' has {len(self.points)}")
-        if self.times[0] != 0.0 or any(b <= a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"'times' must start at 0 and increase strictly, got {self.times}")
-        if abs(self.times[-1] - self.duration) > 1e-12:
-            raise ValueError(f"times[-1] = {self.times[-1]} must equal duration = {self.duration}")
+        self.times = waypoint_times(len(self.points), self.times, self.duration)
         self.start, self.goal = list(self.points[0]), list(self.points[-1])
         if "dims" not in self.model_fields_set and abs(self.start[2] - self.goal[2]) > 1e-12:
             self.dims = 3  # a 3-D spline: its obstacles are spheres (dims = 2 is for a horizontal path)
