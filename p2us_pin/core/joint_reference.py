@@ -21,7 +21,7 @@ from . import registry
 from .errors import ConfigError, P2usError
 from .references import PlanResult, ReferenceBase, waypoint_times
 from .simulate import Reference
-from .trajectory import TaskTrajectory
+from .trajectory import ActuatedReference, TaskTrajectory
 
 
 class JointSpaceReference(ReferenceBase):
@@ -83,7 +83,18 @@ class JointTrajectory(TaskTrajectory):
         return X[0] if t.ndim == 0 else X
 
 
-class JointActuatedReference:
+def check_actuated_range(robot, T: np.ndarray, Qa: np.ndarray, hint: str) -> None:
+    """ConfigError naming the first actuated joint of the samples ``Qa`` (times ``T`` [s], one row per
+    sample) that leaves its range, and when; ``hint`` says what to change."""
+    lo, hi = np.asarray(robot.qa_lower, float), np.asarray(robot.qa_upper, float)
+    out = (Qa < lo - 1e-12) | (Qa > hi + 1e-12)
+    if out.any():
+        k, j = np.argwhere(out)[0]
+        raise ConfigError(f"reference: joint '{robot.actuated_joints[j]}' leaves its range [{lo[j]:.4g}, {hi[j]:.4g}] "
+                          f"at t = {T[k]:.3g} s (q = {Qa[k, j]:.4g}); {hint}")
+
+
+class JointActuatedReference(ActuatedReference):
     """t -> :class:`Reference` of a :class:`JointTrajectory`: qa, va, aa from the spline, x by forward
     kinematics and xd, xdd by central differences of x on the grid (the task values are for logging and
     the metrics; the controllers track qa)."""
@@ -101,12 +112,8 @@ class JointActuatedReference:
             Xdd = np.gradient(Xd, dt, axis=0) if n > 1 else np.zeros_like(X)
             self._grid = (dt, n, X, Xd, Xdd, qa, va, aa)
 
-    def __call__(self, t: float) -> Reference:
-        if self._grid is not None:
-            dt, n, X, Xd, Xdd, qa, va, aa = self._grid
-            k = int(round(t / dt))
-            if 0 <= k <= n and abs(k * dt - t) < 1e-9:
-                return Reference(qa[k], va[k], aa[k], X[k], Xd[k], Xdd[k])
+    def off_grid(self, t: float) -> Reference:
+        """Off the grid: the spline's qa, va, aa and x by forward kinematics (task rates not derived)."""
         tr = self.traj
         x = tr.x(t)
         return Reference(np.asarray(tr.qa(t)), np.asarray(tr.qad(t)), np.asarray(tr.qadd(t)), x, np.zeros_like(x),
@@ -124,13 +131,7 @@ def plan_joint(robot, ref, seed: int = 0, progress: bool = False) -> PlanResult:
     traj = JointTrajectory(P, np.asarray(ref.times, float), robot)
     T = np.linspace(traj.times[0], traj.times[-1], min(int(ref.n_check), 501))
     Q = traj.qa(T)
-    lo, hi = np.asarray(robot.qa_lower, float), np.asarray(robot.qa_upper, float)
-    out = (Q < lo - 1e-12) | (Q > hi + 1e-12)
-    if out.any():
-        k, j = np.argwhere(out)[0]
-        raise ConfigError(f"reference: joint '{robot.actuated_joints[j]}' leaves its range [{lo[j]:.4g}, {hi[j]:.4g}] "
-                          f"at t = {T[k]:.3g} s (q = {Q[k, j]:.4g}); move the points (the spline may overshoot "
-                          "between them)")
+    check_actuated_range(robot, T, Q, "move the points (the spline may overshoot between them)")
     try:
         X = traj.task(Q)
     except P2usError as exc:

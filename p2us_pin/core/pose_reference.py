@@ -35,6 +35,7 @@ from pydantic import Field, model_validator
 
 from . import registry
 from .errors import ConfigError
+from .joint_reference import check_actuated_range
 from .references import PlanResult, ReferenceBase, waypoint_times
 from .simulate import Reference
 from .trajectory import TaskTrajectory
@@ -250,14 +251,7 @@ def plan_pose(robot, ref: PoseReference, seed: int = 0, progress: bool = False) 
         return (f"reference: the pose path between the waypoints is not reachable at t = {T[k]:.3g} s (6-D IK "
                 f"residual {res:.3g}); add waypoints or move them")
     Q, _, _ = solve_path(robot, traj, T, ref.ik_tol, traj.q_start, on_path)
-    lo, hi = np.asarray(robot.qa_lower, float), np.asarray(robot.qa_upper, float)
-    qa = Q[:, robot.idx_qa]
-    out = (qa < lo - 1e-12) | (qa > hi + 1e-12)
-    if out.any():
-        k, j = np.argwhere(out)[0]
-        raise ConfigError(f"reference: joint '{robot.actuated_joints[j]}' leaves its range [{lo[j]:.4g}, {hi[j]:.4g}] "
-                          f"at t = {T[k]:.3g} s (q = {qa[k, j]:.4g}) on the 6-D IK branch; move the poses or give "
-                          "reference.guess")
+    check_actuated_range(robot, T, Q[:, robot.idx_qa], "on the 6-D IK branch; move the poses or give reference.guess")
     ik = PoseIK(robot)
     smin = min(np.linalg.svd(ik.jacobian(q), compute_uv=False)[5] for q in Q)
     if smin < 1e-4:

@@ -135,11 +135,17 @@ class ActuatedReference:
         return (float(n_steps) + 1.0) * per
 
     def __call__(self, t: float) -> Reference:
+        """The grid sample at a grid time (``_grid = (dt, n, X, Xd, Xdd, qa, va, aa)``), else
+        :meth:`off_grid`."""
         if self._grid is not None:
             dt, n, X, Xd, Xdd, qa, va, aa = self._grid
             k = int(round(t / dt))
             if 0 <= k <= n and abs(k * dt - t) < 1e-9:
                 return Reference(qa[k], va[k], aa[k], X[k], Xd[k], Xdd[k])
+        return self.off_grid(t)
+
+    def off_grid(self, t: float) -> Reference:
+        """The reference at a time off the grid: the task sample and its IK image."""
         x, xd, xdd = self.traj.x(t), self.traj.xd(t), self.traj.xdd(t)
         qa, va, aa = actuated_kinematics(self.robot, x, xd, xdd)
         return Reference(qa[0], va[0], aa[0], np.asarray(x), np.asarray(xd), np.asarray(xdd))
