@@ -96,10 +96,11 @@ def print_ours(out: Path) -> dict:
     score = {}
     for case, man, tab in (("m1", "maneuver1", "Table 3"), ("m2", "maneuver2", "Table 5")):
         print(f"## {tab} ({man}, 30 %): ours per reading [mm, m s^2, m^2 s, m^2 s^2, s]; paper in brackets\n")
-        print("| reading | ctrl | RMS | STD | MAX | RMS x/y/z | ITAE | IASE | ITASE | ITASE/IASE | ITAE/IAE "
+        print("| reading | ctrl | RMS | STD | MAX | ITAE | IASE | ITASE | ITASE/IASE | ITAE/IAE "
               "| T >= (bounds) | T <= IASE/STD^2 |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         pub = PAPER[man]
+        axes = []
         for reading in READINGS:
             d = load_case(out, reading, case)
             if d is None:
@@ -112,14 +113,18 @@ def print_ours(out: Path) -> dict:
                 for key, ours, paper in (("rms", 1e3 * p["rms"], pr), ("itae", p["itae"], pub["itae"][c]),
                                          ("iase", p["iase"], pub["iase"][c]), ("itase", p["itase"], pub["itase"][c])):
                     if paper:
-                        logs.append(math.log10(ours / paper))
+                        logs.append((c, math.log10(ours / paper)))
                 pe = pub["itase"][c] / pub["iase"][c]
+                axes.append(f"| {reading} | {c} | " + " | ".join(
+                    " / ".join(g(1e3 * p[f"{q}_{a}"], 3) for q in ("rms", "std", "max")) for a in "xyz") + " |")
                 print(f"| {reading} | {c} | {g(1e3 * p['rms'])} ({g(pr)}) | {g(1e3 * p['std'])} | {g(1e3 * p['max'])} "
-                      f"| {g(1e3 * p['rms_x'], 3)} / {g(1e3 * p['rms_y'], 3)} / {g(1e3 * p['rms_z'], 3)} "
                       f"| {g(p['itae'])} ({g(pub['itae'][c])}) | {g(p['iase'])} ({g(pub['iase'][c])}) "
                       f"| {g(p['itase'])} ({g(pub['itase'][c])}) | {g(p['t_energy'], 3)} ({g(pe, 3)}) "
                       f"| {g(p['t_abs'], 3)} | {g(b['t_lower'], 3)} | {g(b['t_upper'], 4)} |")
             score[(reading, case)] = logs
+        print(f"\n{tab}: error components [mm], RMS / STD / MAX per axis\n")
+        print("| reading | ctrl | x | y | z |\n|---|---|---|---|---|")
+        print("\n".join(axes))
         print()
     print("## Table 4 (maneuver 1, error STD [mm], mean over the plant seeds); paper in brackets\n")
     print("| reading | ctrl | " + " | ".join(f"{round(100 * lv)} %" for lv in LEVELS) + " | 5 -> 35 % |")
@@ -137,27 +142,39 @@ def print_ours(out: Path) -> dict:
             for i, lv in enumerate(LEVELS):
                 j = min(range(len(levels)), key=lambda k: abs(levels[k] - lv))
                 paper = PAPER["uncertainty_std"][c][i]
-                logs.append(math.log10(std[j] / paper))
+                logs.append((c, math.log10(std[j] / paper)))
                 cells.append(f"{g(1e3 * std[j])} ({g(1e3 * paper)})")
             print(f"| {reading} | {c} | " + " | ".join(cells) + f" | {100 * (std[-1] / std[0] - 1):+.0f} % |")
         score[(reading, "t4")] = logs
     print()
     print("## Distance to the paper: mean |log10(ours / paper)| over the published cells "
           "(factor = 10^mean)\n")
-    print("| reading | Table 3 + RMS | Table 5 + RMS | Table 4 | all |")
-    print("|---|---|---|---|---|")
+    def cell(v):
+        if not v:
+            return "-"
+        m = float(np.mean(np.abs(v)))
+        return f"{m:.2f} (x{10**m:.3g}, n={len(v)})"
+
+    print("| reading | Table 3 + RMS | Table 5 + RMS | Table 4 | FL | SM | ABS | all |")
+    print("|---|---|---|---|---|---|---|---|")
     for reading in READINGS:
-        cells, allv = [], []
-        for case in ("m1", "m2", "t4"):
-            v = score.get((reading, case))
-            if v:
-                m = float(np.mean(np.abs(v)))
-                cells.append(f"{m:.2f} (x{10**m:.3g}, n={len(v)})")
-                allv += v
-            else:
-                cells.append("-")
-        m = float(np.mean(np.abs(allv))) if allv else float("nan")
-        print(f"| {reading} | " + " | ".join(cells) + f" | {m:.2f} (x{10**m:.3g}) |")
+        per_case = [[x for _, x in score.get((reading, case), [])] for case in ("m1", "m2", "t4")]
+        allc = [cx for case in ("m1", "m2", "t4") for cx in score.get((reading, case), [])]
+        per_ctrl = [[x for c2, x in allc if c2 == c] for c in CTRL]
+        print(f"| {reading} | " + " | ".join(cell(v) for v in per_case + per_ctrl)
+              + f" | {cell([x for _, x in allc])} |")
+    print("\nITASE/IASE [s] (error-energy-weighted mean time; paper: Table 3 / Table 5):\n")
+    print("| reading | " + " | ".join(f"{c} m1 | {c} m2" for c in CTRL) + " |")
+    print("|---|" + "---|" * (2 * len(CTRL)))
+    pe = {(man, c): PAPER[man]["itase"][c] / PAPER[man]["iase"][c] for man in ("maneuver1", "maneuver2") for c in CTRL}
+    print("| paper | " + " | ".join(f"{pe[('maneuver1', c)]:.2f} | {pe[('maneuver2', c)]:.2f}" for c in CTRL) + " |")
+    for reading in READINGS:
+        vals = []
+        for c in CTRL:
+            for case in ("m1", "m2"):
+                d = load_case(out, reading, case)
+                vals.append(g(profile(d / f"timeseries_{c}.npz")["t_energy"], 3) if d else "-")
+        print(f"| {reading} | " + " | ".join(vals) + " |")
     return score
 
 
