@@ -47,6 +47,21 @@ def run_all(out: Path) -> None:
             print(f"{reading}_{case}: {time.time() - t0:.1f} s", flush=True)
 
 
+def tau_check(out: Path, tau: float = 0.01) -> None:
+    """The mm readings of maneuver 1 again with SM's and ABS's tau = ``tau`` m/s (the SI configs' value)."""
+    import p2us_pin as pp
+
+    for reading in ("mm", "mm_mN"):
+        cfg = tomllib.load(open(ROOT / "configs" / f"p2us_maneuver1{READINGS[reading]}.toml", "rb"))
+        cfg["outputs"].update(plots=False, scene=False)
+        for c in cfg["controllers"]:
+            if "tau" in c["gains"]:
+                c["gains"]["tau"] = tau
+        res = pp.run(cfg, out / f"{reading}_m1_tau{tau:g}", force=True)
+        print(f"{reading}, tau = {tau:g} m/s: RMS [mm] "
+              + ", ".join(f"{k} {1e3 * m['rms']:.4g}" for k, m in res.metrics["controllers"].items()))
+
+
 def _trapz(y, t):
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
@@ -181,11 +196,15 @@ def print_ours(out: Path) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--run", action="store_true", help="run the 9 scenarios first (about 12 min on 2 cores)")
+    ap.add_argument("--tau-check", action="store_true",
+                    help="rerun the mm readings of maneuver 1 with tau = 0.01 m/s (about 30 s)")
     ap.add_argument("--out", default=str(ROOT / "results" / "units"))
     a = ap.parse_args(argv)
     out = Path(a.out)
     if a.run:
         run_all(out)
+    if a.tau_check:
+        tau_check(out)
     print_paper_bounds()
     print_ours(out)
     return 0
