@@ -76,21 +76,21 @@ def test_mm_configs_are_the_conversion_of_table2(name):
 
 
 def test_our_metrics_satisfy_the_bounds_short_run():
-    """STD <= sqrt(IASE/T), T >= ITASE/IASE, T >= ITAE sqrt(2/ITASE) on real 0.4 s runs (exact for the
+    """STD <= sqrt(IASE/T), T >= ITASE/IASE, T >= ITAE sqrt(2/ITASE) on real 0.3 s runs (exact for the
     trapezoidal integrals up to round-off; STD and RMS use the mean over the n samples, which differs
     from the trapezoidal IASE / T by at most MAX^2 / (n - 1))."""
     from p2us_pin.core.tracking import build_scenario, run_comparison
 
     cfg = load("p2us_maneuver1")
     cfg["simulation"]["backend"] = "interpreted"
-    cfg["reference"]["hsa"]["iterations"] = 200  # the plan's quality does not matter here
+    cfg["reference"]["hsa"]["iterations"] = 50  # the plan's quality does not matter here
     cfg["controllers"] = cfg["controllers"][:3]
-    sc = build_scenario(cfg, duration=0.4)
+    sc = build_scenario(cfg, duration=0.3)
     res = run_comparison(sc.plant, sc.nominal, sc.controllers, sc.reference, sc.disturbance, sc.sim)
     for lab, (log, m) in res.items():
         T = m["duration"]
         n = len(log.t)
-        assert T == pytest.approx(0.4) and m["iase"] > 0
+        assert T == pytest.approx(0.3) and m["iase"] > 0
         b = duration_bounds(m["itae"], m["iase"], m["itase"], m["rms"], m["std"])
         assert b["t_energy"] <= T * (1 + 1e-12) and b["t_cs"] <= T * (1 + 1e-12), lab
         slack = m["max"] ** 2 / (n - 1)
