@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from p2us_pin.families.p2us.paper import PAPER
 from p2us_pin.families.p2us.units import (MM_MN_DISTURBANCE_FACTOR, MM_READING, TABLE2, duration_bounds,
                                           energy_after, paper_duration_rows)
 
