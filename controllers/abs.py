@@ -42,6 +42,11 @@ class AdaptiveBacksteppingSM(Controller):
                 f"increase b, eps or lam")
         self.gains = g
         self.na = na
+        # per-call constants (the law below is eq. 24/30 with the errors substituted: u = qdd_d -
+        # (lam + eps) de - b S, since -lam (e_v - eps e_p) - eps de_p = -(lam + eps) de_p)
+        self._lam_eps = g["lam"] + g["eps"]
+        self._lam, self._b, self._zeta = g["lam"], g["b"], g["zeta"]
+        self._gb, self._inv_tau = g["gamma"] * g["b"], 1.0 / g["tau"]
         self.reset()
 
     def reset(self) -> None:
@@ -50,19 +55,24 @@ class AdaptiveBacksteppingSM(Controller):
         self.S = np.zeros(self.na)
 
     def compute(self, t, dt, state, terms, ref):
-        g = self.gains
-        lam, eps, b = g["lam"], g["eps"], g["b"]
         M = terms.M
         e = state.qa - ref.qa
         de = state.va - ref.va
-        ev = de + eps * e
-        S = lam * e + ev
+        S = self._lam_eps * e  # S = lam e + e_v = (lam + eps) e_p + de_p
+        S += de
         if dt > 0:  # adaptation with the previous S over the elapsed interval, then the new S
-            self.D_hat = self.D_hat - dt * g["zeta"] * np.linalg.solve(M.T, self.S)
+            Mi = getattr(terms, "Minv", None)  # M^-T S_prev = (S_prev^T M^-1)^T
+            w = self.S @ Mi if Mi is not None else np.linalg.solve(M.T, self.S)
+            self.D_hat = self.D_hat - (dt * self._zeta) * w
         self.S = S
-        u = -lam * (ev - eps * e) + ref.aa - eps * de - b * S
-        return (M @ u + terms.C @ state.va + terms.G + self.D_hat
-                - g["gamma"] * (M @ (b * np.tanh(S / g["tau"]))))
+        u = ref.aa - self._lam_eps * de
+        u -= self._b * S
+        u -= self._gb * np.tanh(S * self._inv_tau)
+        out = M @ u
+        out += terms.C @ state.va
+        out += terms.G
+        out += self.D_hat
+        return out
 
     def params(self) -> dict:
         return as_list(self.gains)

@@ -30,8 +30,12 @@ class FeedbackLinearization(Controller):
     def compute(self, t, dt, state, terms, ref):
         e = state.qa - ref.qa
         de = state.va - ref.va
-        u = ref.aa - self.kd * de - self.kp * e
-        return terms.M @ u + terms.C @ state.va + terms.G
+        u = ref.aa - self.kd * de
+        u -= self.kp * e
+        out = terms.M @ u
+        out += terms.C @ state.va
+        out += terms.G
+        return out
 
     def params(self) -> dict:
         return as_list(self.gains)

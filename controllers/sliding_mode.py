@@ -30,6 +30,7 @@ class SlidingMode(Controller):
         g = parse_gains(self.name, self.GAINS, gains, na)
         self.gains = g
         self.lam, self.b, self.tau = g["lam"], g["b"], g["tau"]
+        self._2lam, self._lam2, self._inv_tau = 2 * self.lam, self.lam**2, 1.0 / self.tau
         self.na = na
         self.reset()
 
@@ -43,14 +44,19 @@ class SlidingMode(Controller):
         e = state.qa - ref.qa
         de = state.va - ref.va
         if self._e_prev is not None:
-            self.integral = self.integral + 0.5 * dt * (e + self._e_prev)
+            self.integral = self.integral + (0.5 * dt) * (e + self._e_prev)
         self._e_prev = e
-        lam = self.lam
-        S = de + 2 * lam * e + lam**2 * self.integral
+        S = de + self._2lam * e
+        S += self._lam2 * self.integral
         self.S = S
-        u = ref.aa - 2 * lam * de - lam**2 * e
-        M = terms.M
-        return M @ u + terms.C @ state.va + terms.G - M @ (self.b * np.tanh(S / self.tau))
+        # F = M (qdd_d - 2 lam de - lam^2 e - b tanh(S / tau)) + C va + G
+        u = ref.aa - self._2lam * de
+        u -= self._lam2 * e
+        u -= self.b * np.tanh(S * self._inv_tau)
+        out = terms.M @ u
+        out += terms.C @ state.va
+        out += terms.G
+        return out
 
     def params(self) -> dict:
         return as_list(self.gains)

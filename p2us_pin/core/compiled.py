@@ -51,7 +51,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "5"
+CODE_VERSION = "6"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
 CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
@@ -204,39 +204,46 @@ class CompiledDynamics:
 
     # ---------------------------------------------------------------- fast calls
     def _bind(self) -> None:
-        """Preallocated argument/result arrays bound to the functions' buffers (~0.5 us per call)."""
+        """Preallocated argument/result arrays bound to the functions' buffers (CasADi's buffer
+        interface: ~0.2 µs per call on top of the C function, less than a ctypes call)."""
         nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
         self._tq, self._tv = np.zeros(nq), np.zeros(nv)
         self._tp = np.zeros(self._terms.size1_in(2))
-        shapes = [self._terms.size_out(i)[::-1] for i in range(self._terms.n_out())]  # (transposed outputs)
-        shapes[2] = (shapes[2][0],)  # G: a vector
-        sizes = [int(np.prod(sh)) for sh in shapes]
-        self._tflat = np.zeros(sum(sizes))
-        offs = np.concatenate([[0], np.cumsum(sizes)])
-        self._tslices = [(int(offs[i]), int(offs[i + 1]), shapes[i]) for i in range(len(shapes))]
+        rows = self._terms.size2_out(0)  # (ni x rows) column-major = (rows x ni) row-major
+        self._tout = np.zeros((rows, ni))
+        nx = (rows - 2 * nv - 3 * ni - 2) // 2
+        cuts = np.cumsum([0, ni, ni, 1, nv, nv, nx, nx, ni, 1])
+        # row slices of M, C, G (one row), S, Sdot, J, Jdot, M^-1, singularity measure (row, col 0)
+        self._rows = [slice(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]
+        self._rows[2] = int(cuts[2])
+        self._sing_row = int(cuts[8])
         buf, self._tcall = self._terms.buffer()
         for i, a in enumerate((self._tq, self._tv, self._tp)):
             buf.set_arg(i, memoryview(a))
-        for i, (a0, a1, _) in enumerate(self._tslices):
-            buf.set_res(i, memoryview(self._tflat[a0:a1]))
+        buf.set_res(0, memoryview(self._tout))
         self._tbuf = buf
         self._sq, self._su = np.zeros(nq), np.zeros(ni)
         self._sF = np.zeros((3, na))  # column-major (na x 3) = row-major (3, na)
         self._sk, self._srest, self._sh = np.zeros(na), np.zeros(na), np.zeros(1)
         self._sp = np.zeros(self._step.size1_in(6))
         self._slo, self._shi = np.full(na, -np.inf), np.full(na, np.inf)
-        self._sqn, self._svn, self._sres, self._sviol = np.zeros(nq), np.zeros(nv), np.zeros(1), np.zeros(1)
-        buf, self._scall = self._step.buffer()
-        for i, a in enumerate((self._sq, self._su, self._sF, self._sk, self._srest, self._sh, self._sp,
-                               self._slo, self._shi)):
+        self._sqn, self._svn, self._sun, self._schk = np.zeros(nq), np.zeros(nv), np.zeros(ni), np.zeros(2)
+        self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk)
+
+    def _bind_step(self, q, u, q_next, v_next, u_next, checks):
+        """A buffer of the step function reading (q, u) and writing (q+, v+, u+, [residual, violation]);
+        efforts, springs, h, inertias and limits: this object's arrays."""
+        buf, call = self._step.buffer()
+        for i, a in enumerate((q, u, self._sF, self._sk, self._srest, self._sh, self._sp, self._slo, self._shi)):
             buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((self._sqn, self._svn, self._sres, self._sviol)):
+        for i, a in enumerate((q_next, v_next, u_next, checks)):
             buf.set_res(i, memoryview(a))
-        self._sbuf = buf
+        return buf, call
 
     def fork(self) -> "CompiledDynamics":
         """A view of the same compiled library with its own argument/result buffers (one per robot:
-        a plant and its controller model alternate without reloading inertias)."""
+        a plant and its controller model alternate without reloading inertias; the generated
+        functions keep no state outside these buffers)."""
         import copy
 
         out = copy.copy(self)
@@ -248,14 +255,18 @@ class CompiledDynamics:
         self._tp[:] = params
         self._sp[:] = params
 
-    def terms_arrays(self, q, v):
-        """(M_r, C_r, G_r, S, Sdot, J, Jdot, singularity measure): views of one fresh array."""
-        self._tq[:] = q
-        self._tv[:] = v
+    def terms_block(self, q, v) -> np.ndarray:
+        """All reduced terms as one fresh (rows, ni) array (row blocks: see ``_rows``)."""
+        self._tq[...] = q
+        self._tv[...] = v
         self._tcall()
-        flat = self._tflat.copy()
-        out = [flat[a0:a1].reshape(sh) for a0, a1, sh in self._tslices[:7]]
-        out.append(float(flat[-1]))
+        return self._tout.copy()
+
+    def terms_arrays(self, q, v):
+        """(M_r, C_r, G_r, S, Sdot, J, Jdot, M_r^-1, singularity measure): views of one fresh array."""
+        T = self.terms_block(q, v)
+        out = [T[r] for r in self._rows[:8]]
+        out.append(float(T[self._rows[8].start, 0]))
         return out
 
     def set_spring(self, k=None, rest=None) -> None:
@@ -282,8 +293,41 @@ class CompiledDynamics:
         if out is not None:  # (rebinding the result buffers costs more than these two copies)
             out[0][:] = self._sqn
             out[1][:] = self._svn
-            return out[0], out[1], float(self._sres[0]), float(self._sviol[0])
-        return self._sqn, self._svn, float(self._sres[0]), float(self._sviol[0])
+            return out[0], out[1], float(self._schk[0]), float(self._schk[1])
+        return self._sqn, self._svn, float(self._schk[0]), float(self._schk[1])
+
+    def stepper(self, q, u, h) -> "Stepper":
+        """A :class:`Stepper` from (q, u) with step h (efforts, springs, limits: this object's)."""
+        return Stepper(self, q, u, h)
+
+
+class Stepper:
+    """Successive compiled steps without copying the state in: two buffers of the step function with
+    swapped arguments and results (A: (q, u) -> (q', u'), B: (q', u') -> (q, u)), so each step reads
+    the previous one's result where it was written. Set the stage efforts in :attr:`F` (3, na)
+    before :meth:`advance`; :attr:`checks` holds [residual, limit violation] of the last step."""
+
+    def __init__(self, cd: CompiledDynamics, q, u, h):
+        nq, nv, ni = cd.nq, cd.nv, cd.ni
+        self._q = (np.array(q, float).reshape(nq), np.zeros(nq))
+        self._u = (np.array(u, float).reshape(ni), np.zeros(ni))
+        self._v = (np.zeros(nv), np.zeros(nv))
+        self.checks = np.zeros(2)
+        self.F = cd._sF
+        cd._sh[0] = h
+        ab = cd._bind_step(self._q[0], self._u[0], self._q[1], self._v[1], self._u[1], self.checks)
+        ba = cd._bind_step(self._q[1], self._u[1], self._q[0], self._v[0], self._u[0], self.checks)
+        self._bufs = (ab[0], ba[0])
+        self._calls = (ab[1], ba[1])
+        self._i = 0
+        self._cd = cd
+
+    def advance(self):
+        """One step: (q+, v+), the stepper's own arrays (valid until the step after next)."""
+        i = self._i
+        self._calls[i]()
+        self._i = 1 - i
+        return self._q[1 - i], self._v[1 - i]
 
 
 class BatchStep:
@@ -301,15 +345,25 @@ class BatchStep:
         self.h = np.zeros(n)
         self.params = np.array(params, float).reshape(n, -1)
         self.lo, self.hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
-        self.q_next, self.v_next = np.zeros((n, nq)), np.zeros((n, nv))
-        self.residual, self.violation = np.zeros(n), np.zeros(n)
+        self.q_next, self.v_next, self.u_next = np.zeros((n, nq)), np.zeros((n, nv)), np.zeros((n, ni))
+        self.checks = np.zeros((n, 2))  # per plant: [loop residual of q+, limit violation]
         self._buf, self._call = f.buffer()
         for i, a in enumerate((self.q, self.u, self.F, self.k, self.rest, self.h, self.params, self.lo, self.hi)):
             self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((self.q_next, self.v_next, self.residual, self.violation)):
+        for i, a in enumerate((self.q_next, self.v_next, self.u_next, self.checks)):
             self._buf.set_res(i, memoryview(a))
         self._f = f
         self.idx_vi = np.asarray(idx_vi)
+
+    @property
+    def residual(self) -> np.ndarray:
+        """Loop residual [m] of every plant's last q+ (NaN: not finite)."""
+        return self.checks[:, 0]
+
+    @property
+    def violation(self) -> np.ndarray:
+        """> 0 where a plant's actuated joint left [lo, hi] at the last step."""
+        return self.checks[:, 1]
 
     def run(self, steps: int, h: float) -> None:
         """``steps`` steps of every plant from (q, u), efforts F held; (q, u) advance in place."""
@@ -317,7 +371,7 @@ class BatchStep:
         for _ in range(int(steps)):
             self._call()
             self.q[:] = self.q_next
-            self.u[:] = self.v_next[:, self.idx_vi]
+            self.u[:] = self.u_next
 
 
 def batch_stepper(robots) -> BatchStep:
@@ -477,9 +531,12 @@ def build_functions(robot, final_newton: int = 1):
     # singularity measure: max(|S|_max, Frobenius condition number of M_r) (NaN if anything is)
     Mi = ca.inv(Mr)
     sing = ca.fmax(ca.mmax(ca.fabs(S)), ca.norm_fro(Mr) * ca.norm_fro(Mi)) + 0.0 * ca.sum1(ca.vec(Cr))
-    # outputs transposed: CasADi's column-major X^T is the row-major X numpy reads without a copy
-    f_terms = ca.Function("terms", [q, v, p], [ca.densify(x).T for x in (Mr, Cr, Gr, S, Sd, Jt, Jtd, sing)],
-                          ["q", "v", "p"], ["M", "C", "G", "S", "Sdot", "J", "Jdot", "singular"], {"cse": True})
+    # one output: every term has ni columns, so they are stacked as row blocks (M, C, G^T, S, Sdot, J,
+    # Jdot, M^-1, [singular, 0...]) and transposed: CasADi's column-major X^T is the row-major X that
+    # numpy reads as one (rows, ni) array, each term a basic slice of it (no reshape, no copy)
+    last = ca.horzcat(sing, ca.SX.zeros(1, ni - 1))
+    blocks = ca.vertcat(Mr, Cr, Gr.T, S, Sd, Jt, Jtd, Mi, last)
+    f_terms = ca.Function("terms", [q, v, p], [ca.densify(blocks).T], ["q", "v", "p"], ["terms"], {"cse": True})
 
     # ---------------------------------------------------------------- RK4 step
     qs = ca.SX.sym("q", nq)
@@ -585,9 +642,9 @@ def build_functions(robot, final_newton: int = 1):
     Qn, Vn, RES = f_final(f_int(Q, ca.mtimes(S1, DQA) + 0.5 * H * H * ac1), QA0 + DQA, Un)
     QAn = ca.vertcat(*[Qn[i] for i in qa])
     VIOL = ca.mmax(ca.fmax(LO - QAn, QAn - HI))  # > 0: an actuated joint outside [lo, hi]
-    f_step = ca.Function("step", [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, RES, VIOL],
+    f_step = ca.Function("step", [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, Un, ca.vertcat(RES, VIOL)],
                          ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"],
-                         ["q_next", "v_next", "residual", "limit_violation"])
+                         ["q_next", "v_next", "u_next", "checks"])
     return f_terms, f_step
 
 
@@ -717,29 +774,66 @@ class BoundDynamics:
         self._ai = robot.actuated_are_independent
 
     def reduced_terms(self, q, v, check: bool = True) -> ReducedTerms:
-        Mr, Cr, Gr, S, Sd, Jf, dJf, sing = self.cd.terms_arrays(q, v)  # (Jf, dJf: J, Jdot of the task)
+        cd = self.cd
+        cd._tq[...] = q  # ([...] =: half the cost of [:] = for these small arrays)
+        cd._tv[...] = v
+        cd._tcall()
+        T = cd._tout.copy()
         r = self.robot
-        if check and not sing < r.singular_cond:
-            # the compiled measure (largest |S| entry, Frobenius condition number of M_r) is above the
-            # bound: name the cause with the interpreted checks
-            if np.isfinite(S.sum()) and np.abs(S).max() <= r.singular_cond:
-                ev = np.linalg.eigvalsh(Mr)
-                c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
-                if c < r.singular_cond:
-                    return self._terms(q, v, Mr, Cr, Gr, S, Sd, Jf, dJf)
-                raise SingularityError(f"singular configuration: the reduced mass matrix is ill-conditioned "
-                                       f"(condition number {c:.3g})")
-            raise SingularityError("singular configuration: the loop-closure Jacobian (dependent block) "
-                                   f"loses rank (|S| = {np.abs(S).max():.3g}, compiled backend)")
-        return self._terms(q, v, Mr, Cr, Gr, S, Sd, Jf, dJf)
+        if not check or T[cd._sing_row, 0] < r.singular_cond:  # the common case: no check fails
+            return BlockTerms(T, cd._rows, None if self._ai else T[cd._rows[3]].T @ r.B)
+        rows = cd._rows
+        Mr, Cr, Gr, S, Sd, Jf, dJf, Mi = (T[rows[0]], T[rows[1]], T[rows[2]], T[rows[3]], T[rows[4]], T[rows[5]],
+                                          T[rows[6]], T[rows[7]])  # (Jf, dJf: J, Jdot of the task)
+        # the compiled measure (largest |S| entry, Frobenius condition number of M_r) is above the
+        # bound: name the cause with the interpreted checks
+        if np.isfinite(S.sum()) and np.abs(S).max() <= r.singular_cond:
+            ev = np.linalg.eigvalsh(Mr)
+            c = ev[-1] / ev[0] if ev[0] > 0 else np.inf
+            if c < r.singular_cond:
+                return ReducedTerms(Mr, Cr, Gr, Jf, dJf, S, Sd, B=self._B(S), Minv=Mi)
+            raise SingularityError(f"singular configuration: the reduced mass matrix is ill-conditioned "
+                                   f"(condition number {c:.3g})")
+        raise SingularityError("singular configuration: the loop-closure Jacobian (dependent block) "
+                               f"loses rank (|S| = {np.abs(S).max():.3g}, compiled backend)")
 
-    def _terms(self, q, v, Mr, Cr, Gr, S, Sd, J, Jd) -> ReducedTerms:
-        Br = None if self._ai else S.T @ self.robot.B
-        return ReducedTerms(Mr, Cr, Gr, J, Jd, S, Sd, B=Br)
+    def _B(self, S):
+        return None if self._ai else S.T @ self.robot.B
 
     def step(self, q, u, F, h, out=None):
         """:meth:`CompiledDynamics.step` with this robot's inertias (springs and limits: set on ``cd``)."""
         return self.cd.step(q, u, F, h, out)
+
+
+class BlockTerms(ReducedTerms):
+    """:class:`ReducedTerms` on one (rows, ni) array of the compiled ``terms`` function: ``M``, ``C``,
+    ``G`` are views of it, ``S``, ``Sdot``, ``J``, ``Jdot``, ``Minv`` views taken on first access."""
+
+    __slots__ = ("_T", "_rows")
+
+    def __init__(self, T, rows, B=None):
+        self.M, self.C, self.G = T[rows[0]], T[rows[1]], T[rows[2]]
+        self._T, self._rows, self._B = T, rows, B
+
+    @property
+    def S(self):
+        return self._T[self._rows[3]]
+
+    @property
+    def Sdot(self):
+        return self._T[self._rows[4]]
+
+    @property
+    def J(self):
+        return self._T[self._rows[5]]
+
+    @property
+    def Jdot(self):
+        return self._T[self._rows[6]]
+
+    @property
+    def Minv(self):
+        return self._T[self._rows[7]]
 
 
 def _params_of(model) -> np.ndarray:

@@ -317,6 +317,8 @@ def simulate(
     if fast is not None:
         fast.cd.set_spring(None if spring is None else spring.k, None if spring is None else spring.rest)
         fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
+        stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
+        FS, checks = stepper.F, stepper.checks
     lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
@@ -414,7 +416,11 @@ def simulate(
                 FS[:] = tau_a
                 if disturbance is not None:
                     FS += dd
-                q, v, res, viol = fast.step(q, v[ivi], FS, h, out=(Q[k + 1], V[k + 1]))
+                qn, vn = stepper.advance()
+                Q[k + 1] = qn
+                V[k + 1] = vn
+                q, v = Q[k + 1], V[k + 1]
+                res, viol = checks
             elif integrator == "rk4":
                 RES[k] = res
                 if res > residual_tol:

@@ -29,14 +29,22 @@ class ReducedTerms:
     ``B`` (ni x na, the identity when the actuated coordinates are the independent ones),
     ``J`` task Jacobian (``xd = J u``), ``Jdot`` its time derivative, ``S`` (nv x ni) with
     ``v = S u`` and ``Sdot``. ``J``, ``Jdot`` and ``B`` are formed on first access (controllers
-    working in actuator space never pay for them).
+    working in actuator space never pay for them). ``Minv`` = ``M^-1`` (given by the compiled
+    backend, else formed on first access).
     """
 
-    __slots__ = ("M", "C", "G", "S", "Sdot", "_J", "_Jdot", "_Jf", "_dJf", "_B")
+    __slots__ = ("M", "C", "G", "S", "Sdot", "_J", "_Jdot", "_Jf", "_dJf", "_B", "_Minv")
 
-    def __init__(self, M, C, G, J, Jdot, S, Sdot, Jf=None, dJf=None, B=None):
+    def __init__(self, M, C, G, J, Jdot, S, Sdot, Jf=None, dJf=None, B=None, Minv=None):
         self.M, self.C, self.G, self.S, self.Sdot = M, C, G, S, Sdot
         self._J, self._Jdot, self._Jf, self._dJf, self._B = J, Jdot, Jf, dJf, B
+        self._Minv = Minv
+
+    @property
+    def Minv(self) -> np.ndarray:
+        if self._Minv is None:
+            self._Minv = np.linalg.inv(self.M)
+        return self._Minv
 
     @property
     def J(self) -> np.ndarray:
