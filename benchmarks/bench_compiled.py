@@ -80,16 +80,16 @@ def bare_step(fast, q0, v0, spring, n, repeats):
     cd = fast.cd
     cd.set_spring(spring.k, spring.rest)
     cd.set_limits()
-    F = np.zeros((3, fast.robot.na))
     out = []
     for _ in range(repeats):
-        q, u = q0.copy(), v0[fast.robot.idx_vi].copy()
+        st = cd.stepper(q0, v0[fast.robot.idx_vi], DT)  # the simulate loop's stepper (no state copies)
+        st.F[...] = 0.0
+        adv = st.advance
         t0 = time.perf_counter()
         for _ in range(n):
-            qn, vn, res, _ = fast.step(q, u, F, DT)
-            q = qn
-            u = vn[fast.robot.idx_vi]
+            adv()
         out.append((time.perf_counter() - t0) / n)
+        assert st.checks[0] < 1e-9
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
@@ -248,7 +248,7 @@ def main(argv=None):
         sts = states(robot, 10)
         ti = per_call(lambda q, v: robot.reduced_terms(q, v), sts, 200, 15)
         tc = per_call(lambda q, v: fast.reduced_terms(q, v), sts, 200, 15)
-        tb = per_call(lambda q, v: fast._fast.cd.terms_arrays(q, v), sts, 200, 15)  # the C call + output views
+        tb = per_call(lambda q, v: fast._fast.cd.terms_block(q, v), sts, 200, 15)  # the C call + its output copy
         emit({"robot": name, "row": "reduced_terms", "interpreted_us": ti[0], "compiled_us": tc[0],
               "compiled_us_min": tc[1], "compiled_c_call_us": tb[0], "speedup": ti[0] / tc[0], "target_us": 20.0,
               "met": tc[0] <= 20.0})

@@ -127,6 +127,15 @@ class SimulationLog:
 
 #: stage times of the compiled RK4 step (fractions of h), a column for time-only disturbances
 STAGE_TIMES = np.array([[0.0], [0.5], [1.0]])
+#: steps whose stage disturbances one call of a time-only disturbance gives (compiled path)
+DIST_CHUNK = 256
+
+
+def _stage_disturbances(disturbance, t, h, na):
+    """(len(t), 3, na): a time-only disturbance at the stage times t_k + (0, h/2, h) of the steps
+    starting at t (one call: the same times as one call per step, t_k + STAGE_TIMES * h)."""
+    tt = (t[:, None] + (STAGE_TIMES * h).T).reshape(-1, 1)
+    return np.asarray(disturbance(tt), float).reshape(len(t), 3, na)
 
 
 def lie_group_blocks(model: pin.Model) -> list[tuple[int, int]]:
@@ -208,7 +217,8 @@ def simulate(
     compiled RK4 step (:mod:`p2us_pin.core.compiled`) integrates the same dynamics in the independent
     coordinates with the loops closed by Newton at the end of every step; it takes efforts held
     over the step and time-only disturbances (``time_only = True``: ``disturbance(t)`` with ``t`` a
-    float or a column of times, giving one row of efforts per time). With a continuous actuation
+    float or a column of times, giving one row of efforts per time; it is called once per 256 steps
+    with all their stage times). With a continuous actuation
     model, a state-dependent disturbance or the semi-implicit integrator it warns in one line and
     the interpreted step runs. Controllers get ``nominal.reduced_terms`` either way.
 
@@ -216,6 +226,7 @@ def simulate(
     loop closure (residual above ``residual_tol``) or an actuated joint leaving its limits.
     """
     import time
+    from math import isfinite
 
     if integrator not in ("rk4", "semi_implicit"):
         raise ValueError(f"integrator '{integrator}': use 'rk4' or 'semi_implicit'")
@@ -332,6 +343,9 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=n, desc=label or robot.name, unit="step", leave=False, mininterval=0.5)
+    times = T.tolist()  # (Python floats: cheaper arithmetic in the loop, the same values)
+    nominal_terms = nominal._fast.reduced_terms if getattr(nominal, "_fast", None) is not None else \
+        nominal.reduced_terms
     t0 = time.perf_counter()
     last = 0
     failure = None
@@ -339,7 +353,7 @@ def simulate(
     h = dt
     try:
         for k in range(n + 1):
-            t = T[k]
+            t = times[k]
             last = k
             if fast is not None and k:
                 # the compiled step wrote Q[k], V[k] and checked them: finite (res) and in range (viol)
@@ -374,15 +388,17 @@ def simulate(
                 if ref.x is not None:
                     XR[k] = ref.x
             if controller is not None and k % ctrl_every == 0:
-                state = State(t, q, v, qa.copy(), va.copy(), None if xa is None else xa.copy())
+                # (the compiled path's qa, va are fresh arrays used by nothing else: no copies)
+                state = (State(t, q, v, qa, va) if fast is not None and xa is None else
+                         State(t, q, v, qa.copy(), va.copy(), None if xa is None else xa.copy()))
                 try:
-                    terms = nominal.reduced_terms(q, v) if consumes == "reduced" else None
+                    terms = nominal_terms(q, v) if consumes == "reduced" else None
                 except Exception as exc:  # singular state: stop, keep the log
                     failure = f"simulation stopped at t = {t:.4f} s: {exc}"
                     break
                 if actuation is None:
                     tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-                    if not np.isfinite(tau_a.sum()):
+                    if not isfinite(tau_a.sum()):
                         failure = diverged(t, "the controller returned a non-finite effort")
                         break
                 else:
@@ -398,8 +414,11 @@ def simulate(
             if disturbance is not None:
                 if fast is None:
                     d1 = DIST[k] = disturbance(t, qa, va)
-                else:  # time-only: the compiled step's three stage times in one call
-                    dd = disturbance(t + STAGE_TIMES * h)
+                else:  # time-only: the compiled step's three stage times, DIST_CHUNK steps per call
+                    j = k % DIST_CHUNK
+                    if j == 0:
+                        dist_rows = _stage_disturbances(disturbance, T[k:k + DIST_CHUNK], h, robot.na)
+                    dd = dist_rows[j]
                     d1 = DIST[k] = dd[0]
             if k == n:
                 RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
@@ -413,7 +432,7 @@ def simulate(
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                     break
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
-                FS[:] = tau_a
+                FS[...] = tau_a
                 if disturbance is not None:
                     FS += dd
                 qn, vn = stepper.advance()
