@@ -162,3 +162,19 @@ def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
     assert np.abs(bs.q[0] - bs.q[1]).max() > 1e-6  # the inertias differ, so do the motions
     with pytest.raises(ValueError, match="compiled backend"):
         C.batch_stepper([pp.load_robot("p2us")])
+
+
+def test_compiled_passive_drop_leaves_the_range_where_the_interpreted_one_does(p2us_fast):
+    """The stepper's limit check (the step's violation output) stops the run at the interpreted run's step."""
+    ref = pp.load_robot("p2us")
+    q = ref.assemble([0.08, 0.09, 0.07])
+    fails = []
+    for robot in (ref, p2us_fast):
+        with pytest.raises(pp.SimulationDiverged, match="left its range") as e:
+            pp.simulate(robot, None, 1.0, 1e-3, q)
+        fails.append(e.value.log)
+    a, b = fails
+    assert b.meta["backend"] == "compiled" and a.meta["backend"] == "interpreted"
+    assert len(a.t) == len(b.t) and a.t[-1] < 1.0
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
+    assert str(a.meta["failure"]) == str(b.meta["failure"])

@@ -330,6 +330,7 @@ def simulate(
         fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
         stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
         FS, checks = stepper.F, stepper.checks
+    fs_tau = None  # the efforts last written into FS
     lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
@@ -432,14 +433,16 @@ def simulate(
                     failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
                     break
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
-                FS[...] = tau_a
                 if disturbance is not None:
-                    FS += dd
+                    np.add(dd, tau_a, out=FS)
+                elif tau_a is not fs_tau:  # (the held efforts are a new array whenever they change)
+                    FS[...] = tau_a
+                    fs_tau = tau_a
                 qn, vn = stepper.advance()
-                Q[k + 1] = qn
-                V[k + 1] = vn
                 q, v = Q[k + 1], V[k + 1]
-                res, viol = checks
+                q[...] = qn
+                v[...] = vn
+                res, viol = checks.tolist()
             elif integrator == "rk4":
                 RES[k] = res
                 if res > residual_tol:
