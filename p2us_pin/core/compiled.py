@@ -11,14 +11,13 @@ in one line and returns None: the interpreted path is used.
 
 Two functions are compiled:
 
-``terms(q, v, p) -> [M_r; C_r; G_r^T; S; Sdot; J; Jdot; M_r^-1; singular, 0...]``
+``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J, Jdot, singular)``
     the reduced terms of :meth:`Robot.reduced_terms` (``J``, ``Jdot``: the task Jacobian in the
     independent coordinates, position or position + roll-pitch-yaw, and its time derivative), equal to
     the interpreted ones to round-off (tests: 1e-12); ``singular``: max(largest |S| entry, Frobenius
-    condition number of M_r). Every term has ``ni`` columns: they come as the row blocks of one
-    (rows, ni) array, one copy per call, and :class:`BlockTerms` hands out views of it.
+    condition number of M_r).
 
-``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, u+, [residual, limit violation])``
+``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, residual, limit violation)``
     one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``). The
     stage configurations are the second-order expansion of the loop manifold about ``q_k``,
     ``q_k (+) (S_k dq_i + a_c (c h)^2 / 2)`` with ``a_c`` the loop acceleration at zero independent
@@ -27,12 +26,7 @@ Two functions are compiled:
     ``v+ = S u+``. ``F`` (3 x na, row-major): actuator efforts at t, t + h/2 and t + h (held
     efforts plus a time-only disturbance); ``k``, ``rest``: linear springs on the actuated joints;
     ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
-    ``limit violation`` > 0 when an actuated joint left [lo, hi]. :class:`Stepper` chains steps
-    through two buffers with swapped arguments and results, so no state is copied in.
-
-Calls go through CasADi's buffer interface: ~0.2 µs on top of the C function (a ctypes call of the
-same symbol costs ~2 µs). The generated functions keep their intermediate values in the work
-arrays of the calling buffer, so each Robot (a plant, its nominal model) has its own buffers.
+    ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
@@ -57,7 +51,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "7"
+CODE_VERSION = "6"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
 CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
@@ -444,24 +438,6 @@ def build_functions(robot, final_newton: int = 1):
             cols.append(ca.vertcat(cross(w, f), cross(w, n) + cross(l, f)))
         return ca.horzcat(*cols)
 
-    def body_mass_matrix(Y, X):
-        """X^T Y X (k x k) for the world inertia Y = (mass, com c, rotational inertia Ic about c) and
-        motion columns X (6 x k) at the origin: m Vc^T Vc + W^T Ic W, Vc = L + W x c the velocities of
-        the com (the kinetic energy's two parts), each entry formed once (symmetric by construction)."""
-        mass, c, Ic = Y
-        k = X.shape[1]
-        W = [X[3:, i] for i in range(k)]
-        Vc = [X[:3, i] + cross(W[i], c) for i in range(k)]
-        IW = [ca.mtimes(Ic, W[i]) for i in range(k)]
-        out = ca.SX(k, k)
-        for i in range(k):
-            for jj in range(i, k):
-                e = mass * ca.dot(Vc[i], Vc[jj]) + ca.dot(W[i], IW[jj])
-                out[i, jj] = e
-                if jj != i:
-                    out[jj, i] = e
-        return out
-
     p = ca.SX.sym("p", T.n_params)
     # bodies without mass and inertia in the model (a universal joint's cross) stay so under any
     # scaling of the inertias: they are left out of the sums (part of the cache key)
@@ -591,7 +567,7 @@ def build_functions(robot, final_newton: int = 1):
         rhs += Sx[va[k], :].T * fs[k]
     for j in bodies:
         Y = Yw[j]
-        Mr += body_mass_matrix(Y, JS[j])
+        Mr += ca.mtimes(JS[j].T, T.inertia_apply(Y, JS[j]))
         oa = ob[j] + A0[j] + ca.SX(a0)
         fj = T.inertia_apply(Y, oa) + force_cross(ov[j], T.inertia_apply(Y, ov[j]))
         rhs -= ca.mtimes(JS[j].T, fj)

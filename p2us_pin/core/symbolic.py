@@ -136,14 +136,7 @@ class TreeSX:
             Ixx, Ixy, Iyy, Ixz, Iyz, Izz = (p[k + 4 + i] for i in range(6))
             Ic = ca.vertcat(ca.horzcat(Ixx, Ixy, Ixz), ca.horzcat(Ixy, Iyy, Iyz), ca.horzcat(Ixz, Iyz, Izz))
             Rj = R[j]
-            A = ca.mtimes(Rj, Ic)
-            Iw = ca.SX(3, 3)  # R Ic R^T, symmetric: each entry once
-            for a in range(3):
-                for b in range(a, 3):
-                    Iw[a, b] = ca.dot(A[a, :].T, Rj[b, :].T)
-                    if b != a:
-                        Iw[b, a] = Iw[a, b]
-            out.append((mass, ca.mtimes(Rj, c) + t[j], Iw))
+            out.append((mass, ca.mtimes(Rj, c) + t[j], ca.mtimes(ca.mtimes(Rj, Ic), Rj.T)))
         return out
 
     @staticmethod
