@@ -5,10 +5,12 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 
 * ``step``: µs per step of ``pp.simulate`` with the interpreted backend (RK4 + projection), with the
   compiled backend (RK4 in independent coordinates + Newton closure, generated C), and the bare
-  compiled step call (no simulate loop); MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF
-  (``p2us_pin.core.mjcf``) of the same mechanism, spring and initial state; ratios to MuJoCo Euler;
+  compiled steps chained by ``compiled.Stepper`` (the simulate loop's C calls, without the loop);
+  MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF (``p2us_pin.core.mjcf``) of the same
+  mechanism, spring and initial state; ratios to MuJoCo Euler;
   loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``;
-* ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states);
+* ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states), and
+  the compiled C call with its input and output copies (``terms_block``);
 * ``compile``: seconds to generate + compile the library into an empty cache, and to load it from the
   cache (a new process would pay only the latter);
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
