@@ -165,12 +165,13 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     U = np.empty(n)
     tj, tl = robot.task_joint, robot.task_placement
     for i in range(n):
-        K[i] = pin.computeKineticEnergy(m, d, log.q[i], log.v[i])  # also places every joint
+        pin.forwardKinematics(m, d, log.q[i], log.v[i])  # once for the task frame and both energies
+        K[i] = pin.computeKineticEnergy(m, d)
         Mt = d.oMi[tj] * tl
         X[i, :3] = Mt.translation
         if robot.nx == 6:
             X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
-        U[i] = pin.computePotentialEnergy(m, d, log.q[i])
+        U[i] = pin.computePotentialEnergy(m, d)
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
