@@ -5,10 +5,12 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 
 * ``step``: µs per step of ``pp.simulate`` with the interpreted backend (RK4 + projection), with the
   compiled backend (RK4 in independent coordinates + Newton closure, generated C), and the bare
-  compiled step call (no simulate loop); MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF
-  (``p2us_pin.core.mjcf``) of the same mechanism, spring and initial state; ratios to MuJoCo Euler;
+  compiled steps chained by ``compiled.Stepper`` (the simulate loop's C calls, without the loop);
+  MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF (``p2us_pin.core.mjcf``) of the same
+  mechanism, spring and initial state; ratios to MuJoCo Euler;
   loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``;
-* ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states);
+* ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states), and
+  the compiled C call with its input and output copies (``terms_block``);
 * ``compile``: seconds to generate + compile the library into an empty cache, and to load it from the
   cache (a new process would pay only the latter);
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
@@ -80,16 +82,16 @@ def bare_step(fast, q0, v0, spring, n, repeats):
     cd = fast.cd
     cd.set_spring(spring.k, spring.rest)
     cd.set_limits()
-    F = np.zeros((3, fast.robot.na))
     out = []
     for _ in range(repeats):
-        q, u = q0.copy(), v0[fast.robot.idx_vi].copy()
+        st = cd.stepper(q0, v0[fast.robot.idx_vi], DT)  # the simulate loop's stepper (no state copies)
+        st.F[...] = 0.0
+        adv = st.advance
         t0 = time.perf_counter()
         for _ in range(n):
-            qn, vn, res, _ = fast.step(q, u, F, DT)
-            q = qn
-            u = vn[fast.robot.idx_vi]
+            adv()
         out.append((time.perf_counter() - t0) / n)
+        assert st.checks[0] < 1e-9
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
@@ -248,7 +250,7 @@ def main(argv=None):
         sts = states(robot, 10)
         ti = per_call(lambda q, v: robot.reduced_terms(q, v), sts, 200, 15)
         tc = per_call(lambda q, v: fast.reduced_terms(q, v), sts, 200, 15)
-        tb = per_call(lambda q, v: fast._fast.cd.terms_arrays(q, v), sts, 200, 15)  # the C call + output views
+        tb = per_call(lambda q, v: fast._fast.cd.terms_block(q, v), sts, 200, 15)  # the C call + its output copy
         emit({"robot": name, "row": "reduced_terms", "interpreted_us": ti[0], "compiled_us": tc[0],
               "compiled_us_min": tc[1], "compiled_c_call_us": tb[0], "speedup": ti[0] / tc[0], "target_us": 20.0,
               "met": tc[0] <= 20.0})
