@@ -263,3 +263,38 @@ seed = 3
     specs, _ = plan_runs(load_sweep(cfg), res.tuned)
     fl = next(s for s in specs if s.label == "FL")
     assert fl.config["controllers"][0]["gains"] == tuned and fl.key in read_records(tmp_path / "out" / "records")
+
+
+def test_local_cluster_starts_during_planning_and_gives_the_serial_records(tmp_path):
+    """executor="dask" without a scheduler: the LocalCluster starts (and its workers import the
+    families) in the background while the client plans; the records equal the serial ones."""
+    from p2us_pin.core.sweep import DaskSweepExecutor
+
+    cfg = write(tmp_path, TOY)
+    ex = DaskSweepExecutor(workers=2)
+    try:
+        res = run_sweep(cfg, tmp_path / "dask", executor=ex)
+        assert ex._starting is None and ex._client is not None  # run() waited for the start
+        pids = set(ex._client.run(lambda: __import__("os").getpid()).values())
+    finally:
+        ex.close()
+    serial = run_sweep(cfg, tmp_path / "serial")
+    assert res.total == serial.total == 12
+    assert read_records(tmp_path / "dask" / "records") == read_records(tmp_path / "serial" / "records")
+    ran = {json.loads(p.read_text())["pid"] for p in (tmp_path / "dask" / "timing").iterdir()}
+    assert ran <= pids and len(pids) == 2
+
+
+def test_planning_error_after_cluster_prestart_closes_the_cluster(tmp_path):
+    """A scenario that fails in planning (unreachable goal) raises its one-line error and the cluster
+    started in the background is shut down (no start-up thread left behind)."""
+    import threading
+
+    bad = P2US.replace("[0.08, 0.07, -0.30]]", "[0.08, 0.07, -0.90]]")
+    cfg = write(tmp_path, bad)
+    from p2us_pin.core.errors import P2usError
+
+    with pytest.raises(P2usError, match="goal .* unreachable"):
+        run_sweep(cfg, tmp_path / "out", executor="dask", workers=1)
+    assert not any(t.name == "p2us-dask-start" and t.is_alive() for t in threading.enumerate())
+    assert not (tmp_path / "out").exists()  # nothing created before planning succeeded

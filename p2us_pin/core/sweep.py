@@ -435,6 +435,17 @@ class TuneSpec:
         return "tune-" + hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
+def warm_worker(modules: tuple[str, ...]) -> int:
+    """Run on each worker at start-up: single-threaded numeric libraries, then import the family
+    modules (and, through them, pinocchio and numpy), so the first run does not pay for it."""
+    import importlib
+
+    limit_threads()
+    for m in modules:
+        importlib.import_module(m)
+    return os.getpid()
+
+
 def tune_task(spec: TuneSpec) -> dict:
     limit_threads()
     from . import registry
@@ -523,6 +534,37 @@ class DaskSweepExecutor:
         self.scheduler, self.retries = scheduler, retries
         self.workers = int(workers or os.cpu_count() or 1)
         self._client = self._cluster = None
+        self._starting = None  # (thread, [exception]) of a start begun by prestart()
+
+    def prestart(self, modules: tuple[str, ...] = ()) -> None:
+        """Start the cluster (and import ``modules`` on every worker) in a background thread, so the
+        start-up (spawning workers, importing numpy/pinocchio/casadi and the families: seconds) overlaps
+        the client's planning; :meth:`run` waits for it. An error surfaces in :meth:`run`."""
+        import threading
+
+        if self._client is not None or self._starting is not None:
+            return
+        err: list = []
+
+        def start():
+            try:
+                client = self._start()
+                client.run(warm_worker, tuple(modules))
+            except BaseException as exc:  # re-raised by run()
+                err.append(exc)
+
+        th = threading.Thread(target=start, name="p2us-dask-start", daemon=True)
+        th.start()
+        self._starting = (th, err)
+
+    def _wait_started(self):
+        if self._starting is not None:
+            th, err = self._starting
+            th.join()
+            self._starting = None
+            if err:
+                raise err[0]
+        return self._start()
 
     def _start(self):
         if self._client is not None:
@@ -550,7 +592,7 @@ class DaskSweepExecutor:
     def run(self, fn, items, on_done):
         from dask.distributed import as_completed
 
-        client = self._start()
+        client = self._wait_started()
         by_key = {}
         futs = []
         for it in items:
@@ -572,6 +614,9 @@ class DaskSweepExecutor:
                     f.cancel()
 
     def close(self):
+        if self._starting is not None:
+            self._starting[0].join()
+            self._starting = None
         if self._client is not None:
             self._client.close()
         if self._cluster is not None:
@@ -727,8 +772,15 @@ def run_sweep(config: Any, out: str | os.PathLike | None = None, *, executor: st
     base_cfg = _validate(sweep.raw, sweep.source, "base scenario")
     out = Path(out) if out is not None else Path(getattr(getattr(base_cfg, "outputs", None), "dir", "results")) / f"sweep-{sweep.name}"
     registry.import_plugins(getattr(base_cfg.scenario, "plugins", ()) or ())
+    if hasattr(ex, "prestart"):  # the cluster starts while the scenarios are planned
+        ex.prestart(registered_modules())
     # every scenario prepared (gains, reference, plant checked) before the folder exists or anything runs
-    specs, table_rows = plan_runs(sweep, None, progress)
+    try:
+        specs, table_rows = plan_runs(sweep, None, progress)
+    except BaseException:
+        if isinstance(executor, str):
+            ex.close()
+        raise
     with file_errors(out, "create the sweep folder"):
         ensure_dir(out, "the sweep folder")
     (out / "records").mkdir(exist_ok=True)
