@@ -24,7 +24,8 @@ from pathlib import Path
 UNITS = {
     "rms": "m", "std": "m", "max": "m", "itae": "m s^2", "iase": "m^2 s", "itase": "m^2 s^2",
     "rms_force": "N (or N m for revolute actuators)", "peak_force": "N (or N m)",
-    "mean_dforce": "N/s (or N m/s): mean |dF/dt|", "duration": "s", "wall_s": "s", "seed": "-",
+    "mean_dforce": "N/s (or N m/s): mean |dF/dt|",
+    "mean_dcommand": "N/s (or N m/s): mean |du/dt| of the commanded efforts", "duration": "s", "wall_s": "s", "seed": "-",
     "objective": "problem-specific cost", "iterations": "-", "build_s": "s", "step_length_m": "m", "step_time_s": "s",
     "speed_mps": "m/s", "heel_strike_impulse_Ns": "N s", "peak_torques_Nm": "N m", "max_local_error": "state units",
     "clearance": "m", "length": "m", "orientation_rms": "rad", "orientation_max": "rad", "cost": "-", "collision": "m (penetration, 0 = none)",

@@ -37,6 +37,7 @@ from .kinds import Prepared, ScenarioKind
 from .pipeline import RunSpec
 from .references import DRAWN_PER_SECOND
 from .results import Results, safe_label
+from .sensing import ActuationSection, SensingSection
 
 SIM_DEFAULTS = {"duration": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4", "backend": "interpreted"}
 
@@ -49,6 +50,9 @@ class TrackingFileBase(ScenarioFile):
     study: StudySection | None = None
     comparison: ComparisonSection | None = None
     outputs: OutputsSection = Field(default_factory=OutputsSection)
+    #: realistic sensing and actuation (p2us_pin.core.sensing); absent = exact state, ideal actuators
+    sensing: SensingSection | None = None
+    actuation: ActuationSection | None = None
 
     @model_validator(mode="after")
     def _labels(self):
@@ -264,15 +268,39 @@ def plan(cfg, nominal, progress: bool = False):
 _PLANS: dict = {}
 
 
+def loop_settings(cfg) -> dict:
+    """``{"sensing", "actuation"}`` tables of a tracking config (None: ideal), for :func:`simulate_controller`."""
+    return {"sensing": getattr(cfg, "sensing", None), "actuation": getattr(cfg, "actuation", None)}
+
+
+def check_loop_tables(cfg, nominal) -> None:
+    """The [sensing] / [actuation] tables against the robot and the controllers (one-line ConfigError)."""
+    from ..controllers.registry import lookup
+    from .sensing import check_loop
+
+    if cfg.sensing is None and cfg.actuation is None:
+        return
+    for i, c in enumerate(cfg.controllers):
+        cls = lookup(c.name)
+        check_loop(cfg.sensing, cfg.actuation, nominal, getattr(cls, "consumes", "reduced"),
+                   f"controllers[{i}] {c.display}")
+
+
 def sim_settings(cfg) -> dict:
     s = cfg.simulation
     return {"duration": s.duration, "dt": s.dt, "control_dt": s.control_dt, "integrator": s.integrator,
             "backend": getattr(s, "backend", "interpreted")}
 
 
-def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: str, progress: bool = False):
-    """(log, metrics) of one controller from the reference's initial state (at rest on it)."""
+def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: str, progress: bool = False,
+                        loop: dict | None = None):
+    """(log, metrics) of one controller from the reference's initial state (at rest on it).
+
+    ``loop``: ``{"sensing": ..., "actuation": ...}`` (tables or dicts, see :mod:`p2us_pin.core.sensing`):
+    the controller then sees measured states and its command goes through the actuator chain; None or
+    ideal tables: the exact state and ideal actuators (the controller is not wrapped)."""
     from .metrics import tracking_metrics
+    from .sensing import SampledLoop, wrap
     from .simulate import simulate
 
     s = {**SIM_DEFAULTS, **(sim or {})}
@@ -286,14 +314,18 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
         for rb in {id(r): r for r in (plant, nominal) if r is not None}.values():
             if rb.backend != "compiled":
                 rb.set_backend("compiled")
+    loop = loop or {}
+    run_ctrl = wrap(ctrl, nominal, loop.get("sensing"), loop.get("actuation"), float(s["control_dt"]))
     try:
-        log = simulate(plant, ctrl, float(s["duration"]), float(s["dt"]), q0, v0,
+        log = simulate(plant, run_ctrl, float(s["duration"]), float(s["dt"]), q0, v0,
                        control_dt=float(s["control_dt"]), nominal=nominal, reference=ref_fn,
                        disturbance=dist, integrator=s["integrator"], progress=progress, label=str(label),
                        backend=s["backend"], **kw)
         failure = None
     except SimulationDiverged as exc:
         log, failure = exc.log, str(exc)
+    if isinstance(run_ctrl, SampledLoop):
+        run_ctrl.attach(log)
     m = tracking_metrics(log)
     if hasattr(ref_fn, "extra_metrics"):  # e.g. the orientation error of a 6-D pose reference [rad]
         m.update(ref_fn.extra_metrics(log))
@@ -305,14 +337,14 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
 
 
 def run_comparison(plant, nominal, controllers: dict, reference_fn, disturbance, sim: dict,
-                   progress: bool = False) -> dict:
+                   progress: bool = False, loop: dict | None = None) -> dict:
     """{label: (SimulationLog, metrics)} of controllers on one plant, reference and disturbance,
     in this process (the same :func:`simulate_controller` every run spec goes through)."""
     s = {**SIM_DEFAULTS, **(sim or {})}
     unknown = set(s) - set(SIM_DEFAULTS) - {"residual_tol"}
     if unknown:
         raise ValueError(f"unknown simulation settings {sorted(unknown)}; allowed: {sorted(SIM_DEFAULTS)}")
-    return {lab: simulate_controller(plant, nominal, c, reference_fn, disturbance, s, lab, progress)
+    return {lab: simulate_controller(plant, nominal, c, reference_fn, disturbance, s, lab, progress, loop)
             for lab, c in controllers.items()}
 
 
@@ -343,7 +375,7 @@ def build_scenario(config, uncertainty: float | None = None, uncertainty_seed: i
     ctrls = {c.display: build_controller(c, nominal.na, i) for i, c in enumerate(cfg.controllers)}
     return Scenario(name=cfg.scenario.name, nominal=nominal, plant=plant, factors=factors, plan=plan_result,
                     reference=ref, disturbance=build_disturbance(cfg.disturbance, nominal.na), controllers=ctrls,
-                    sim=sim, cfg=cfg)
+                    sim=sim, cfg=cfg, loop=loop_settings(cfg))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -379,6 +411,7 @@ class TrackingKind(ScenarioKind):
         nominal = build_nominal(cfg)
         check_reference(cfg, nominal)
         check_run_size(cfg, nominal)
+        check_loop_tables(cfg, nominal)
         warnings = []
         for i, c in enumerate(cfg.controllers):  # bad gains are reported before anything runs
             ctrl = build_controller(c, nominal.na, i)
@@ -425,7 +458,7 @@ class TrackingKind(ScenarioKind):
         ctrl = build_controller(entry, nominal.na, i, r.get("gains"))
         dist = build_disturbance(cfg.disturbance, nominal.na)
         log, m = simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim, spec.label,
-                                     progress and not r.get("study"))
+                                     progress and not r.get("study"), loop_settings(cfg))
         return {"label": spec.label, "metrics": {k: v for k, v in m.items() if k != "failure"},
                 "failure": m.get("failure") or log.meta.get("failure"), "log": None if r.get("study") else log,
                 "wall_s": float(log.wall_s), "meta": dict(log.meta),

@@ -1,5 +1,11 @@
 """Gain tuning by Harmony Search on the paper's cost (eq. 52): Obj = ITAE + w_u mean|dF/dt|.
 
+The force rate in the objective is that of the controller's COMMAND (metric ``mean_dcommand``): with
+realistic sensing and actuation (``[sensing]`` / ``[actuation]``, :mod:`p2us_pin.core.sensing`) the
+command chatters on quantised, delayed measurements of a high-gain loop while the actuator's lag and
+slew limit smooth the delivered force, so only the commanded rate penalises that loop. With ideal
+sensing and actuators the two rates are equal.
+
 Each harmony is a set of gains (the names in ``bounds``; the others from ``fixed`` or the
 controller defaults); each evaluation is one closed-loop simulation: the scenario's run spec of
 that controller with the gains and the horizon replaced, through the one run pipeline
@@ -39,11 +45,12 @@ class TuningResult:
     wall_s: float
     log_scale: tuple = ()  # gains searched in log10
     evaluated: list = None  # [(gains dict, objective)] of every evaluation, in order
+    mean_dcommand: float = float("nan")  # commanded force rate of the best gains (the objective's term)
 
 
 def tuning_objective(metrics: dict, du_weight: float) -> float:
-    """ITAE + du_weight * mean|dF/dt| (eq. 52)."""
-    return float(metrics["itae"] + du_weight * metrics["mean_dforce"])
+    """ITAE + du_weight * mean|du/dt| of the commanded efforts (eq. 52; = mean|dF/dt| with ideal actuators)."""
+    return float(metrics["itae"] + du_weight * metrics.get("mean_dcommand", metrics["mean_dforce"]))
 
 
 class TuningProblem:
@@ -168,7 +175,8 @@ def tune_gains(problem: TuningProblem, bounds: dict, *, fixed: dict | None = Non
     m = cache.get(tuple(np.round(res.x, 12))) or {"itae": np.nan, "mean_dforce": np.nan}
     gains = to_gains(res.x)
     return TuningResult(gains, res.f, float(m["itae"]), float(m["mean_dforce"]), res.history, res.evaluations,
-                        int(seed), time.perf_counter() - t0, logs, evaluated)
+                        int(seed), time.perf_counter() - t0, logs, evaluated,
+                        float(m.get("mean_dcommand", m["mean_dforce"])))
 
 
 def default_bounds(gains: dict, fixed=("tau",), decades: float = 1.0) -> dict:
@@ -218,5 +226,6 @@ def tune_scenario(config, label: str, *, bounds: dict | None = None, horizon: fl
             "penalised": sum(1 for _, v in r.evaluated if v >= PENALTY),
             "objective_start": r.evaluated[0][1] if start_from_config else None,
             "objective": r.objective, "itae": r.itae, "mean_dforce": r.mean_dforce,
+            "mean_dcommand": r.mean_dcommand,
             "wall_s": round(time.perf_counter() - t0, 2),
             "gains": {k: float(f"{v:.6g}") if np.isscalar(v) else v for k, v in r.gains.items()}}

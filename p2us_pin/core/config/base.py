@@ -18,6 +18,7 @@ import difflib
 import os
 import re
 import tomllib
+import types
 from pathlib import Path
 from typing import Annotated, Any, Union, get_args, get_origin
 
@@ -55,7 +56,7 @@ def _union_members(annotation) -> list:
     origin = get_origin(annotation)
     if origin is Annotated:
         return _union_members(get_args(annotation)[0])
-    if origin is Union or str(origin) == "types.UnionType":
+    if origin is Union or origin is types.UnionType:  # Optional[X] / Union[...] and PEP 604's X | None
         out = []
         for a in get_args(annotation):
             out += _union_members(a)
