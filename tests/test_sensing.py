@@ -192,11 +192,14 @@ def test_defaults_reproduce_the_ideal_log_bit_for_bit():
     sc = build_scenario(scenario(0.1))
     forced = SampledLoop(sc.controllers["FL"], sc.nominal, None, None, sc.sim["control_dt"])
     (l3, m3), = run_comparison(sc.plant, sc.nominal, {"FL": forced}, sc.reference, sc.disturbance, sc.sim).values()
+    assert m3.pop("mean_dcommand") == m3["mean_dforce"]  # the forced wrapper logs the command: it is the force
+    for k in ("lc_detected", "lc_amplitude_N", "lc_freq_Hz"):  # and runs the limit-cycle detector on it
+        m3.pop(k)
     for log, m in ((l1, m1), (l2, m2), (l3, m3)):
         for k, a in l0.arrays().items():
             np.testing.assert_array_equal(log.arrays()[k], a, err_msg=k)
         assert m == m0
-    assert l0.command is None and m0["mean_dcommand"] == m0["mean_dforce"]
+    assert l0.command is None and "mean_dcommand" not in m0  # an ideal run's metrics keys are those of before
     # absent tables leave the resolved config (and so every run key) as it was
     assert "sensing" not in coerce_config(scenario(0.1)).to_dict()
 
@@ -210,7 +213,7 @@ def test_high_gain_loop_chatters_under_realistic_sensing_low_gain_loop_barely_ch
     for lab, g in (("high", HIGH), ("low", LOW)):
         (_, m0), _ = run(scenario(0.5, gains=g))
         (_, m1), _ = run(scenario(0.5, gains=g, sensing=REALISTIC))
-        rate[lab] = (m0["mean_dcommand"], m1["mean_dcommand"], m0["rms"], m1["rms"])
+        rate[lab] = (m0["mean_dforce"], m1["mean_dcommand"], m0["rms"], m1["rms"])  # ideal: command = force
     hi0, hi1, *_ = rate["high"]
     lo0, lo1, *_ = rate["low"]
     assert hi1 / hi0 > 1.08
@@ -227,7 +230,7 @@ def test_tuning_simulates_with_the_scenarios_sensing_and_actuation():
     (_, m_eval), _ = run(raw)
     assert m_tune == {k: v for k, v in m_eval.items()}
     (_, m_ideal), _ = run(scenario(0.1))
-    assert m_tune["mean_dcommand"] != m_ideal["mean_dcommand"]
+    assert m_tune["mean_dcommand"] != m_ideal["mean_dforce"] and m_tune["itae"] != m_ideal["itae"]
     assert tuning_objective(m_tune, 1e-4) == pytest.approx(m_tune["itae"] + 1e-4 * m_tune["mean_dcommand"], rel=1e-15)
     # the sweep's tune stage hands the base config, tables included, to the same tuner
     from p2us_pin.core import sweep as S
@@ -261,3 +264,35 @@ def test_bad_values_are_one_line_errors(table, value, expect, tmp_path, capsys):
         import p2us_pin as pp
 
         pp.run(raw, out=tmp_path / "o2")
+
+
+def test_limit_cycle_detector_on_synthetic_commands():
+    from p2us_pin.core.metrics import limit_cycle_metrics
+
+    T = 1e-3
+    t = np.arange(2001) * T  # 2 s at 1 kHz
+    slow = np.column_stack([4 * np.sin(8 * t), 3 * np.sin(10 * t + 1), 2 * np.sin(12 * t) + 5.0 + 0.3 * t])
+    rng = np.random.default_rng(0)
+    chatter = 0.01 * rng.standard_normal(slow.shape)  # quantisation-like chatter, 10 mN
+    # disturbance band (1.3-1.9 Hz) + trend + chatter: no limit cycle
+    m = limit_cycle_metrics(t, slow + chatter)
+    assert m["lc_detected"] == 0.0 and m["lc_amplitude_N"] < 0.05
+    # + a sustained 37 Hz, 1 N oscillation on one actuator: detected, at its frequency and RMS (1/sqrt 2)
+    lc = slow.copy()
+    lc[:, 1] += 1.0 * np.sin(2 * np.pi * 37.0 * t)
+    m = limit_cycle_metrics(t, lc + chatter)
+    assert m["lc_detected"] == 1.0 and abs(m["lc_freq_Hz"] - 37.0) <= 1.0
+    assert m["lc_amplitude_N"] == pytest.approx(1 / np.sqrt(2), rel=0.05)
+    # a 37 Hz oscillation as large that decays (time constant 0.2 s): a transient, not a limit cycle
+    tr = slow.copy()
+    tr[:, 1] += 3.0 * np.exp(-t / 0.2) * np.sin(2 * np.pi * 37.0 * t)
+    assert limit_cycle_metrics(t, tr)["lc_detected"] == 0.0
+    # one that starts only in the last quarter is not sustained over the second half either
+    late = slow.copy()
+    late[:, 0] += np.where(t > 1.6, 2.0, 0.0) * np.sin(2 * np.pi * 37.0 * t)
+    assert limit_cycle_metrics(t, late)["lc_detected"] == 0.0
+    # a slew-limited triangle wave at 12 Hz (above the 5 Hz band), 0.9 N peak: detected (RMS 0.52 N)
+    tri = slow.copy()
+    tri[:, 2] += 0.9 * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * 12.0 * t))
+    m = limit_cycle_metrics(t, tri)
+    assert m["lc_detected"] == 1.0 and abs(m["lc_freq_Hz"] - 12.0) <= 1.0
