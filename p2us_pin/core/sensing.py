@@ -65,6 +65,7 @@ from collections import deque
 from typing import Literal, Union
 
 import numpy as np
+import pinocchio as pin
 from pydantic import Field, field_validator, model_validator
 
 from .config.base import Strict
@@ -275,6 +276,7 @@ class SampledLoop:
         self.buffer: deque = deque(maxlen=self.s.delay + 1)
         self.vel = DifferenceVelocity(self.T, self.s.velocity_cutoff) if self.s.velocity == "difference" else None
         self.q_guess = None
+        self.S_prev = self.qa_prev = None  # null space and slider positions of the previous measurement
         self.commanded: list[np.ndarray] = []
         self.delivered: list[np.ndarray] = []
         self.lag: list[np.ndarray] = []
@@ -296,19 +298,29 @@ class SampledLoop:
         qa = self.quantise(qa_true)
         exact_q = not np.any(self.res > 0)
         nom = self.nominal
+        S = None
         if exact_q:
             q = np.array(state.q, float)
         else:
             qc = np.clip(qa, nom.qa_lower, nom.qa_upper)
-            q = nom.forward_kinematics(qc, self.q_guess)
-            self.q_guess = q
+            guess = self.q_guess
+            if guess is not None and self.S_prev is not None:
+                # first-order predictor q_k ~ q_k-1 (+) S(q_k-1) (qa_k - qa_k-1): Newton then needs one
+                # iteration (to the 1e-13 m assembly tolerance) instead of three from q_k-1
+                guess = pin.integrate(nom.model, guess, self.S_prev @ (qc - self.qa_prev))
+            q = nom.forward_kinematics(qc, guess)
+            S = nom.null_space(q)
+            self.q_guess, self.S_prev, self.qa_prev = q, S, qc
         if self.vel is None:
             va = va_true.copy()
         else:
             if self.vel.prev is None:
                 self.vel.reset(qa, va_true)
             va = self.vel(qa)
-        v = np.array(state.v, float) if (exact_q and self.vel is None) else nom.velocity_from_actuated(q, va)
+        if exact_q and self.vel is None:
+            v = np.array(state.v, float)
+        else:  # v = S(q) va (Robot.velocity_from_actuated), S of the measured configuration
+            v = (nom.null_space(q) if S is None else S) @ va
         xa = None if getattr(state, "xa", None) is None else np.array(state.xa, float)
         return _Measured(state.t, q, v, qa, va, xa)
 
