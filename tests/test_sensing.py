@@ -296,3 +296,15 @@ def test_limit_cycle_detector_on_synthetic_commands():
     tri[:, 2] += 0.9 * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * 12.0 * t))
     m = limit_cycle_metrics(t, tri)
     assert m["lc_detected"] == 1.0 and abs(m["lc_freq_Hz"] - 12.0) <= 1.0
+
+
+def test_bundled_realistic_configs_validate():
+    from p2us_pin.core import sweep as S
+    from p2us_pin.core.config.bundled import bundled_config_path
+
+    cfg = coerce_config(bundled_config_path("p2us_realistic"))
+    assert cfg.sensing.position_resolution == 1e-6 and cfg.sensing.delay == 1 and cfg.sensing.velocity == "difference"
+    assert cfg.actuation.force_limit == 25.0 and cfg.actuation.bandwidth == 100.0
+    sw = S.load_sweep(bundled_config_path("p2us_limit_cycles"))
+    assert len(sw.rows) == 11
+    assert {"simulation.control_dt", "actuation.force_rate_limit"} == {k for r in sw.rows for k in r.settings}

@@ -76,12 +76,12 @@ Vec = Union[float, list[float]]
 def _check_vec(name: str, v, positive: bool):
     vals = [v] if not isinstance(v, list) else v
     if isinstance(v, list) and not v:
-        raise ValueError(f"{name} = []: give one value or one per actuator")
+        raise ValueError("give one value or one per actuator")
     for x in vals:
         if positive and not x > 0:
-            raise ValueError(f"{name} = {v}: must be > 0 (leave it out for none)")
+            raise ValueError(f"must be > 0 (leave {name} out for none)")
         if not positive and not x >= 0:
-            raise ValueError(f"{name} = {v}: must be >= 0 (0 = exact)")
+            raise ValueError("must be >= 0 (0 = exact)")
     return v
 
 
@@ -131,7 +131,7 @@ class ActuationSection(Strict):
     @classmethod
     def _bw(cls, v):
         if v is not None and not v > 0:
-            raise ValueError(f"bandwidth = {v}: must be > 0 Hz (leave it out for an ideal actuator)")
+            raise ValueError("must be > 0 Hz (leave it out for an ideal actuator)")
         return v
 
     @property
