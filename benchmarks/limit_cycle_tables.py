@@ -50,7 +50,8 @@ def main(folder: str) -> None:
         t["failure"] = None
     labels = list(dict.fromkeys(t["label"]))
     print("### Onsets (first period / rate limit at which the commanded force limit-cycles or the run diverges)\n")
-    print("| controller | stable up to [ms] | limit-cycles from [ms] | stable down to [N/s] | limit-cycles from [N/s] |")
+    print("| controller | no limit cycle up to [ms] | limit-cycles from [ms] | no limit cycle down to [N/s] | "
+          "limit-cycles from [N/s] |")
     print("|---|---|---|---|---|")
     for lab in labels:
         g = t[t.label == lab]
@@ -62,8 +63,12 @@ def main(folder: str) -> None:
         last_ok_p = max((p for p, c in per if not c and (first_p is None or p < first_p)), default=None)
         first_r = next((r for r, c in rat if c), None)
         last_ok_r = min((r for r, c in rat if not c and (first_r is None or r > first_r)), default=None)
-        print(f"| {lab} | {fmt(last_ok_p)} | {fmt(first_p) if first_p else 'none (to ' + fmt(per[-1][0]) + ')'} | "
-              f"{fmt(last_ok_r)} | {fmt(first_r) if first_r else 'none (to ' + fmt(rat[-1][0]) + ')'} |")
+        ok_p = fmt(last_ok_p) if last_ok_p is not None else f"none (limit-cycles at {fmt(per[0][0])})"
+        lc_p = fmt(first_p) if first_p is not None else f"none (to {fmt(per[-1][0])})"
+        ok_r = fmt(last_ok_r) if last_ok_r is not None else "none (limit-cycles without a slew limit)"
+        lc_r = (fmt(first_r) if first_r is not None and np.isfinite(first_r) else
+                "already without a slew limit" if first_r is not None else f"none (to {fmt(rat[-1][0])})")
+        print(f"| {lab} | {ok_p} | {lc_p} | {ok_r} | {lc_r} |")
     print("\n### Every run (first 2 s of maneuver 1; the detector on the last second)\n")
     print("| case | controller | RMS [mm] | mean abs du/dt [N/s] | mean abs dF/dt [N/s] | peak F [N] | "
           "oscillation RMS above 5 Hz [N] | at [Hz] | limit cycle | failure |")
