@@ -197,8 +197,12 @@ def test_documented_examples_validate():
 
     plan = registry.REFERENCE_KINDS["pose"].plan(build_nominal(pc), pc.reference)
     assert plan.feasible and plan.info["min_singular_value"] > 1e-3
+    (loop,) = [b for b in blocks if "[sensing]" in b]  # realistic sensing / actuation tables, merged into the main one
+    blocks.remove(loop)
     assert len(blocks) == 5
     main = tomllib.loads(blocks[0])
+    real = validate_config({**main, **tomllib.loads(loop)})
+    assert real.sensing.delay == 1 and real.actuation.bandwidth == 100.0
     cfg = validate_config(main)
     assert [c.display for c in cfg.controllers] == ["FL", "PD-stiff"]
     planned = {**main, "reference": tomllib.loads(blocks[1])["reference"], **tomllib.loads(blocks[2]),

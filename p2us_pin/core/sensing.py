@@ -305,9 +305,11 @@ class SampledLoop:
         if self.vel is None:
             va = va_true.copy()
         else:
-            if self.vel.prev is None:
+            if self.vel.prev is None:  # first sample: converged on the initial state
                 self.vel.reset(qa, va_true)
-            va = self.vel(qa)
+                va = self.vel.y.copy()
+            else:
+                va = self.vel(qa)
         v = np.array(state.v, float) if (exact_q and self.vel is None) else nom.velocity_from_actuated(q, va)
         xa = None if getattr(state, "xa", None) is None else np.array(state.xa, float)
         return _Measured(state.t, q, v, qa, va, xa)
