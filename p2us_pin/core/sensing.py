@@ -77,12 +77,12 @@ Vec = Union[float, list[float]]
 def _check_vec(name: str, v, positive: bool):
     vals = [v] if not isinstance(v, list) else v
     if isinstance(v, list) and not v:
-        raise ValueError(f"{name} = []: give one value or one per actuator")
+        raise ValueError("give one value or one per actuator")
     for x in vals:
         if positive and not x > 0:
-            raise ValueError(f"{name} = {v}: must be > 0 (leave it out for none)")
+            raise ValueError(f"must be > 0 (leave {name} out for none)")
         if not positive and not x >= 0:
-            raise ValueError(f"{name} = {v}: must be >= 0 (0 = exact)")
+            raise ValueError("must be >= 0 (0 = exact)")
     return v
 
 
@@ -132,7 +132,7 @@ class ActuationSection(Strict):
     @classmethod
     def _bw(cls, v):
         if v is not None and not v > 0:
-            raise ValueError(f"bandwidth = {v}: must be > 0 Hz (leave it out for an ideal actuator)")
+            raise ValueError("must be > 0 Hz (leave it out for an ideal actuator)")
         return v
 
     @property
@@ -314,9 +314,11 @@ class SampledLoop:
         if self.vel is None:
             va = va_true.copy()
         else:
-            if self.vel.prev is None:
+            if self.vel.prev is None:  # first sample: converged on the initial state
                 self.vel.reset(qa, va_true)
-            va = self.vel(qa)
+                va = self.vel.y.copy()
+            else:
+                va = self.vel(qa)
         if exact_q and self.vel is None:
             v = np.array(state.v, float)
         else:  # v = S(q) va (Robot.velocity_from_actuated), S of the measured configuration
