@@ -116,8 +116,10 @@ def call(argv: list[str]) -> tuple[int, str, str]:
 
 
 def assert_one_line_error(rc: int, err: str, code: int = 2) -> str:
-    """The error contract: exit ``code``, exactly one line on stderr, no traceback; returns the line."""
-    lines = err.strip().splitlines()
+    """The error contract: exit ``code``, exactly one error line on stderr (after any one-line
+    ``warning: ...`` notes printed before the failure, e.g. gains too stiff for the control period),
+    no traceback; returns the error line."""
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("warning: ")]
     assert rc == code, f"exit {rc}, stderr: {err[-2000:]}"
     assert "Traceback" not in err, err[-2000:]
     assert len(lines) == 1, err[-2000:]
@@ -138,9 +140,10 @@ def nonfinite(obj, path: str = "") -> list[str]:
 
 
 def assert_contract(rc: int, err: str, out_dir: Path) -> None:
-    """Either a valid run (exit 0, every controller metric finite) or exit 2 with one line."""
+    """Either a valid run (exit 0, every controller metric finite; stderr empty or one-line
+    ``warning: ...`` notes, e.g. gains too stiff for the control period) or exit 2 with one line."""
     if rc == 0:
-        assert err.strip() == "", err[-2000:]
+        assert all(line.startswith("warning: ") for line in err.strip().splitlines()), err[-2000:]
         metrics = json.loads((out_dir / "metrics.json").read_text())
         bad = nonfinite(metrics.get("controllers", {}))
         assert not bad, f"exit 0 with non-finite metrics {bad[:5]}"
