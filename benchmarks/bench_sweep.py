@@ -10,7 +10,10 @@ Each executor writes into its own fresh folder (nothing resumed). Reported:
 * per-run executor overhead: (executor wall time x workers - sum of the in-worker run times) / runs,
   measured on a sweep of very short runs (``--tiny`` seconds of simulation each);
 * the machine's 1-minute load average before and after (the machine is shared: a loaded machine
-  lowers the speed-up) and the bit-identity of the serial and dask records.
+  lowers the speed-up) and the bit-identity of the serial and dask records;
+* the machine's parallel ceiling for this workload: one run of the sweep timed alone and as
+  ``workers`` copies at once in plain processes (no executor); ceiling = workers x t_alone /
+  t_together, the most any executor can reach here.
 
     python benchmarks/bench_sweep.py [--seeds 4] [--horizon 2.0] [--workers 2] [--tiny 0.01]
 
@@ -57,6 +60,31 @@ def timed(cfg: dict, out: Path, executor: str, workers: int) -> dict:
             "pids": len({t["pid"] for t in timing.values()})}
 
 
+def _timed_run(spec) -> float:
+    from p2us_pin.core.sweep import run_task
+
+    return run_task(spec)["_timing"]["wall_s"]
+
+
+def parallel_ceiling(cfg: dict, workers: int) -> dict:
+    """The machine's ceiling for this workload, without any executor: one run of the sweep (its first
+    spec) timed alone and as ``workers`` copies at once in plain spawned processes (one thread each);
+    ceiling = workers x t_alone / t_together (vCPUs that share caches and memory bandwidth slow
+    each other down, so this is below ``workers`` even on an idle machine)."""
+    import multiprocessing as mp
+
+    from p2us_pin.core.sweep import THREAD_ENV, load_sweep, plan_runs
+
+    spec = plan_runs(load_sweep(cfg))[0][0]
+    os.environ.update(THREAD_ENV)
+    with mp.get_context("spawn").Pool(workers) as pool:
+        pool.map(_timed_run, [spec] * workers)  # warm the workers (imports, caches)
+        alone = min(pool.apply(_timed_run, (spec,)) for _ in range(2))
+        together = pool.map(_timed_run, [spec] * workers)
+    return {"alone_s": round(alone, 3), "together_s": [round(t, 3) for t in together],
+            "ceiling": round(workers * alone / max(together), 2)}
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=4)
@@ -84,6 +112,7 @@ def main(argv=None) -> dict:
             span = r["runs_span_s"] + r["mean_run_s"]
             over[ex] = {**r, "overhead_per_run_s": round((span * r["workers"] - r["sum_run_s"]) / r["runs"], 4)}
         out["overhead"] = over
+    out["parallel_ceiling"] = parallel_ceiling(cfg, a.workers)
     out["load_after"] = os.getloadavg()[0]
     print(json.dumps(out, indent=1))
     return out

@@ -524,6 +524,12 @@ class ProcessSweepExecutor:
         pass
 
 
+#: the local cluster's workers without their samplers: the statistical profiler (every 10 ms) and the
+#: GIL-contention monitor (every 1 ms) take the GIL from the run on a worker with one core to spare
+QUIET_WORKER_ENV = {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+                    "DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__GIL__ENABLED": "False"}
+
+
 class DaskSweepExecutor:
     """dask.distributed: ``scheduler`` (an address such as tcp://host:8786) or an in-process
     LocalCluster of ``workers`` single-threaded worker processes (default: one per core)."""
@@ -582,10 +588,11 @@ class DaskSweepExecutor:
             self.workers = len(self._client.scheduler_info().get("workers", {})) or self.workers
         else:
             os.environ.update(THREAD_ENV)
+            os.environ.update(QUIET_WORKER_ENV)
             # scheduler and workers on 127.0.0.1 only: a scheduler runs whatever pickled task it is sent
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                         host="127.0.0.1", dashboard_address="127.0.0.1:0", env=dict(THREAD_ENV),
-                                         silence_logs=40)
+                                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                         env={**THREAD_ENV, **QUIET_WORKER_ENV}, silence_logs=40)
             self._client = Client(self._cluster)
         return self._client
 
