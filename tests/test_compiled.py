@@ -147,7 +147,7 @@ def test_other_robots_terms_and_conservation(name):
 
 
 def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
-    """casadi-map batch of 3 plants with their own inertias = each plant's own compiled step."""
+    """Batch of 3 plants with their own inertias (chunked rollouts, then mapped steps) = each plant simulated alone."""
     _, spring, q0, v0, _ = _setup("p2us")
     rng = np.random.default_rng(1)
     plants = [p2us_fast.scaled(rng.uniform(0.7, 1.3, p2us_fast.model.njoints - 1)) for _ in range(3)]
@@ -155,10 +155,13 @@ def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
     bs.k[:], bs.rest[:] = spring.k, spring.rest
     bs.q[:] = q0
     bs.u[:] = v0[p2us_fast.idx_vi]
-    bs.run(50, 1e-3)
+    bs.run(150, 1e-3)  # two whole rollout chunks (one C call per plant) and 22 single mapped steps
+    assert C.ROLLOUT_STEPS == 64
     for i, p in enumerate(plants):
-        log = pp.simulate(p, None, 0.05, 1e-3, q0, v0, spring=spring)
+        log = pp.simulate(p, None, 0.15, 1e-3, q0, v0, spring=spring)
         np.testing.assert_allclose(bs.q[i], log.q[-1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(bs.v_next[i], log.v[-1], rtol=0, atol=1e-12)
+        assert log.residual[1:-1].max() <= bs.max_residual[i] < 1e-9  # (the log's last entry: interpreted)
     assert np.abs(bs.q[0] - bs.q[1]).max() > 1e-6  # the inertias differ, so do the motions
     with pytest.raises(ValueError, match="compiled backend"):
         C.batch_stepper([pp.load_robot("p2us")])
@@ -178,3 +181,40 @@ def test_compiled_passive_drop_leaves_the_range_where_the_interpreted_one_does(p
     assert len(a.t) == len(b.t) and a.t[-1] < 1.0
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
     assert str(a.meta["failure"]) == str(b.meta["failure"])
+
+
+class _Wave:
+    """A time-only disturbance (one row of efforts per time)."""
+
+    time_only = True
+
+    def __call__(self, t, qa=None, va=None):
+        t = np.asarray(t, float)
+        cols = (0.3 * np.sin(7 * t), 0.1 * np.cos(3 * t), 0.2 * np.sin(t))
+        return np.hstack(cols) if t.ndim else np.array(cols)
+
+
+@pytest.mark.parametrize("case", ["free", "disturbed", "leaves range"])
+def test_passive_rollout_chunks_equal_step_by_step(p2us_fast, monkeypatch, case):
+    """A passive run in whole compiled rollout chunks (one C call per ROLLOUT_STEPS steps) gives the
+    step-by-step run's log bit for bit: states, residuals, disturbances, and a failure inside a chunk
+    at the same step with the same message."""
+    from p2us_pin.core import simulate as S
+
+    _, spring, q0, v0, _ = _setup("p2us")
+    kw = dict(spring=spring, disturbance=_Wave() if case == "disturbed" else None)
+    if case == "leaves range":
+        q0, v0, kw = p2us_fast.assemble([0.08, 0.09, 0.07]), None, {}
+    logs = []
+    for chunk in (C.ROLLOUT_STEPS, 10**9):  # (10**9: no chunk fits, every step is one call)
+        monkeypatch.setattr(S, "ROLLOUT_CHUNK", chunk)
+        try:
+            logs.append(pp.simulate(p2us_fast, None, 0.4, 1e-3, q0, v0, **kw))
+        except pp.SimulationDiverged as exc:
+            logs.append(exc.log)
+    a, b = logs
+    assert case != "leaves range" or (a.meta["failure"] == b.meta["failure"] and 0.064 < a.t[-1] < 0.4)
+    assert a.meta["completed"] == (case != "leaves range")
+    for name in ("t", "q", "v", "tau", "disturbance", "residual", "kinetic"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert case != "disturbed" or np.abs(a.disturbance).max() > 0.1

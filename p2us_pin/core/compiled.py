@@ -28,6 +28,12 @@ Two functions are compiled:
     ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
     ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
+``rollout(q, u, F, k, rest, h, p, lo, hi) -> (Q, V, U, checks)``
+    ``ROLLOUT_STEPS`` successive steps in one call (``casadi.Function.mapaccum`` of ``step``: one C loop),
+    ``F`` (ROLLOUT_STEPS, 3, na) the stage efforts of every step, the results one row per step (Q
+    (steps, nq), V (steps, nv), U (steps, ni), checks (steps, 2)): passive or open-loop simulations and
+    batches of plants run without a Python call per step (:class:`Rollout`).
+
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
 integration error (tests: 1e-9 over 0.2 s).
@@ -51,7 +57,9 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "6"
+CODE_VERSION = "7"
+#: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
+ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
 CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
@@ -135,7 +143,7 @@ def model_key(robot, final_newton: int) -> str:
 
     m = robot.model
     h = hashlib.sha256()
-    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|0|{final_newton}".encode())
+    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|0|{final_newton}|{ROLLOUT_STEPS}".encode())
     h.update(f"{' '.join(CFLAGS)}|{_cpu()}".encode())
     h.update(np.asarray(m.gravity.linear, float).tobytes())
     h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
@@ -179,6 +187,7 @@ class CompiledDynamics:
             self.compile_s = time.perf_counter() - t0
         self._terms = ca.external("terms", str(lib))
         self._step = ca.external("step", str(lib))
+        self._roll = ca.external("rollout", str(lib))
         self.library = self  # the object that loaded the library (forks share it)
         self._bind()
 
@@ -194,6 +203,7 @@ class CompiledDynamics:
             cg = ca.CodeGenerator("gen.c", {"with_header": False})
             cg.add(f_terms)
             cg.add(f_step)
+            cg.add(rollout_function(f_step, ROLLOUT_STEPS))
             cg.generate(tmp + os.sep)
             out = Path(tmp) / "lib.so"
             cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
@@ -239,6 +249,10 @@ class CompiledDynamics:
         for i, a in enumerate((q_next, v_next, u_next, checks)):
             buf.set_res(i, memoryview(a))
         return buf, call
+
+    def rollout(self) -> "Rollout":
+        """A :class:`Rollout` of this object (springs, h, inertias and limits: this object's arrays)."""
+        return Rollout(self)
 
     def fork(self) -> "CompiledDynamics":
         """A view of the same compiled library with its own argument/result buffers (one per robot:
@@ -330,6 +344,36 @@ class Stepper:
         return self._q[1 - i], self._v[1 - i]
 
 
+class Rollout:
+    """``ROLLOUT_STEPS`` compiled steps per call (the generated ``rollout``), reading (q, u) and the
+    per-step stage efforts :attr:`F` (steps, 3, na) and writing one row per step into :attr:`Q`,
+    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step's q+, limit violation]).
+    :meth:`bind` points the inputs and results at other arrays (e.g. rows of a simulation log: no
+    copies); springs, h, inertias and limits are those of the :class:`CompiledDynamics`."""
+
+    def __init__(self, cd: CompiledDynamics):
+        n = self.steps = ROLLOUT_STEPS
+        self._cd = cd
+        self._buf, self._call = cd._roll.buffer()
+        for i, a in ((3, cd._sk), (4, cd._srest), (5, cd._sh), (6, cd._sp), (7, cd._slo), (8, cd._shi)):
+            self._buf.set_arg(i, memoryview(a))
+        self.bind(np.zeros(cd.nq), np.zeros(cd.ni), np.zeros((n, 3, cd.na)), np.zeros((n, cd.nq)),
+                  np.zeros((n, cd.nv)), np.zeros((n, cd.ni)), np.zeros((n, 2)))
+
+    def bind(self, q, u, F, Q, V, U, checks) -> None:
+        """Read (q (nq,), u (ni,), F (steps, 3, na)), write (Q (steps, nq), V (steps, nv), U (steps, ni),
+        checks (steps, 2)); every array C-contiguous float64 of exactly these sizes (rows of a larger
+        C-contiguous array are)."""
+        self.q, self.u, self.F, self.Q, self.V, self.U, self.checks = q, u, F, Q, V, U, checks
+        for i, a in enumerate((q, u, F)):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate((Q, V, U, checks)):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self) -> None:
+        self._call()
+
+
 class BatchStep:
     """The compiled step of ``n`` plants of one library in one call (``casadi.Function.map``): for
     sweeps and tuning. Rows of every array are plants: ``q`` (n, nq), ``u`` (n, ni), ``F`` (n, 3, na),
@@ -353,6 +397,10 @@ class BatchStep:
         for i, a in enumerate((self.q_next, self.v_next, self.u_next, self.checks)):
             self._buf.set_res(i, memoryview(a))
         self._f = f
+        self._cd = cd.fork()  # own argument buffers for the chunked rollouts (inertias set per plant)
+        self._rollout = None
+        self.max_residual = np.zeros(self.n)
+        self.max_violation = np.full(self.n, -np.inf)
         self.idx_vi = np.asarray(idx_vi)
 
     @property
@@ -366,12 +414,45 @@ class BatchStep:
         return self.checks[:, 1]
 
     def run(self, steps: int, h: float) -> None:
-        """``steps`` steps of every plant from (q, u), efforts F held; (q, u) advance in place."""
+        """``steps`` steps of every plant from (q, u), efforts F held; (q, u) advance in place.
+
+        Whole chunks of ``ROLLOUT_STEPS`` run plant by plant in the generated ``rollout`` (one C call per
+        plant and chunk, each plant's own inertias), the remainder as mapped single steps (one call for
+        all plants per step). :attr:`checks` then holds the last step's; :attr:`max_residual` and
+        :attr:`max_violation` the largest over the run (NaN if a state stopped being finite)."""
         self.h[:] = h
-        for _ in range(int(steps)):
+        steps = int(steps)
+        chunks, rest = divmod(steps, ROLLOUT_STEPS)
+        self.max_residual = np.zeros(self.n)
+        self.max_violation = np.full(self.n, -np.inf)
+        if chunks:
+            cd = self._cd
+            cd._sh[0] = h
+            ro = self._rollout or cd.rollout()
+            self._rollout = ro
+            F = np.empty((ROLLOUT_STEPS, 3, cd.na))
+            Q, V, U, CH = np.empty((ROLLOUT_STEPS, cd.nq)), np.empty((ROLLOUT_STEPS, cd.nv)), \
+                np.empty((ROLLOUT_STEPS, cd.ni)), np.empty((ROLLOUT_STEPS, 2))
+            for i in range(self.n):
+                cd._sk[:], cd._srest[:], cd._sp[:] = self.k[i], self.rest[i], self.params[i]
+                cd._slo[:], cd._shi[:] = self.lo[i], self.hi[i]
+                F[...] = self.F[i]
+                qi, ui = self.q[i], self.u[i]
+                ro.bind(qi, ui, F, Q, V, U, CH)
+                for _ in range(chunks):
+                    ro()
+                    qi[:], ui[:] = Q[-1], U[-1]
+                    self.max_residual[i] = max(self.max_residual[i], CH[:, 0].max()) if np.isfinite(
+                        CH[:, 0]).all() else np.nan
+                    self.max_violation[i] = max(self.max_violation[i], CH[:, 1].max())
+                self.q_next[i], self.v_next[i], self.u_next[i], self.checks[i] = Q[-1], V[-1], U[-1], CH[-1]
+        for _ in range(rest):
             self._call()
             self.q[:] = self.q_next
             self.u[:] = self.u_next
+            self.max_residual = np.where(np.isfinite(self.checks[:, 0]),
+                                         np.maximum(self.max_residual, self.checks[:, 0]), np.nan)
+            self.max_violation = np.maximum(self.max_violation, self.checks[:, 1])
 
 
 def batch_stepper(robots) -> BatchStep:
@@ -408,7 +489,7 @@ def build_functions(robot, final_newton: int = 1):
             p1 = T.point(R, t, e1.joint, e1.placement.translation)
             p2 = T.point(R, t, e2.joint, e2.placement.translation)
             rows.append(p2 - p1)
-            Js.append(T.point_jacobian(Jc, e2.joint, p2) - T.point_jacobian(Jc, e1.joint, p1))
+            Js.append(T.point_jacobian(Jc, e2.joint, p2, t) - T.point_jacobian(Jc, e1.joint, p1, t))
             pts.append((p1, p2))
         return ca.vertcat(*rows), ca.vertcat(*Js), pts
 
@@ -543,7 +624,6 @@ def build_functions(robot, final_newton: int = 1):
     us = ca.SX.sym("u", ni)
     fs = ca.SX.sym("f", na)
     R, t, Jc = T.kinematics(qs)
-    Yw = T._world_inertias(p, R, t)
     _, Jcon, pts = loops(R, t, Jc)
     fac = BlockFactor(Jcon[:, vd])
     Sx, _, _ = null_space(Jcon, fac=fac)
@@ -561,16 +641,38 @@ def build_functions(robot, final_newton: int = 1):
     acc0[vd] = -fac.solve(gam)
     JS = T.propagate(Jc, Sx)
     A0 = T.propagate(Jc, acc0)
-    Mr = ca.SX(ni, ni)
     rhs = ca.SX(ni, 1)
     for k in range(na):
         rhs += Sx[va[k], :].T * fs[k]
+    # per body, about its centre of mass (Kane's form, fewer operations than the spatial inertia at
+    # the world origin): with Vc = JS_lin + JS_ang x c (3 x ni, c the world com) and Wb = R^T JS_ang
+    # (body-frame angular Jacobian), M_r = sum m Vc^T Vc + Wb^T I_b Wb (upper triangle, mirrored) and
+    # S^T (M a + h) = sum Vc^T m a_c + Wb^T (I_b al_b + w_b x I_b w_b), a_c the classical acceleration
+    # of the com (gravity as the base acceleration -g), al_b and w_b body-frame angular acceleration
+    # and velocity
+    mr = {(a, b): 0 for a in range(ni) for b in range(a, ni)}
     for j in bodies:
-        Y = Yw[j]
-        Mr += ca.mtimes(JS[j].T, T.inertia_apply(Y, JS[j]))
+        mass, c_loc, Ib = T.body_inertia(p, j)
+        Rt = R[j].T
+        cw = ca.mtimes(R[j], c_loc) + t[j]
+        L, W = JS[j][:3, :], JS[j][3:, :]
+        Vc = ca.horzcat(*[L[:, c] + cross(W[:, c], cw) for c in range(ni)])
+        Wb = ca.mtimes(Rt, W)
+        IW = ca.mtimes(Ib, Wb)
+        for a in range(ni):
+            for b in range(a, ni):
+                mr[a, b] = mr[a, b] + mass * ca.dot(Vc[:, a], Vc[:, b]) + ca.dot(Wb[:, a], IW[:, b])
+        w, lv = ov[j][3:], ov[j][:3]
         oa = ob[j] + A0[j] + ca.SX(a0)
-        fj = T.inertia_apply(Y, oa) + force_cross(ov[j], T.inertia_apply(Y, ov[j]))
-        rhs -= ca.mtimes(JS[j].T, fj)
+        vc = lv + cross(w, cw)
+        ac = oa[:3] + cross(oa[3:], cw) + cross(w, vc)
+        wb = ca.mtimes(Rt, w)
+        nb = ca.mtimes(Ib, ca.mtimes(Rt, oa[3:])) + cross(wb, ca.mtimes(Ib, wb))
+        rhs -= ca.mtimes(Vc.T, mass * ac) + ca.mtimes(Wb.T, nb)
+    Mr = ca.SX(ni, ni)
+    for (a, b), e in mr.items():
+        Mr[a, b] = e
+        Mr[b, a] = e
     udot = ca.solve(Mr, rhs)
     opts = {"cse": True}
     # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
@@ -646,6 +748,19 @@ def build_functions(robot, final_newton: int = 1):
                          ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"],
                          ["q_next", "v_next", "u_next", "checks"])
     return f_terms, f_step
+
+
+def rollout_function(f_step, steps: int):
+    """``steps`` successive calls of ``f_step`` as one function (mapaccum: (q, u) carried, the stage
+    efforts ``F`` (na x 3 steps) given per step, the other inputs shared), results one column per
+    step; named ``rollout``."""
+    import casadi as ca
+
+    acc = f_step.mapaccum("rollout_acc", int(steps), [0, 1], [0, 2])
+    args = [ca.MX.sym(f_step.name_in(i), f_step.size1_in(i), f_step.size2_in(i) * (steps if i == 2 else 1))
+            for i in range(f_step.n_in())]
+    return ca.Function("rollout", args, acc(*args), [f_step.name_in(i) for i in range(f_step.n_in())],
+                       ["Q", "V", "U", "checks"])
 
 
 class BlockFactor:

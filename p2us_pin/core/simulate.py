@@ -131,6 +131,87 @@ STAGE_TIMES = np.array([[0.0], [0.5], [1.0]])
 DIST_CHUNK = 256
 
 
+#: steps of one compiled rollout call (passive runs): the generated function's chunk
+from .compiled import ROLLOUT_STEPS as ROLLOUT_CHUNK  # noqa: E402
+
+
+def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturbance, has_limits, lo, hi,
+                    residual_tol, bar):
+    """The compiled steps of a passive run (held efforts ``tau_a``, an optional time-only disturbance) in
+    whole chunks of ``ROLLOUT_CHUNK`` steps, one C call each, written straight into the log rows.
+
+    ``tau_a`` is the run's held effort (zero: no controller). The same checks as the step-by-step loop,
+    in its order, on the chunk's results: the initial state
+    (finite, in range, loop residual), then per step NaN, limits and residual (the first failing step
+    ends the log there with the loop's message). Returns (k, failure): k the last logged step (the
+    loop goes on from it), failure None or the message."""
+    n = len(T) - 1
+    iq = robot.idx_qa
+    Q[0], V[0] = q, v
+    qa = q[iq]
+    t0 = float(T[0])
+
+    def diverged(t, why):
+        return f"simulation diverged at t = {t:.4f} s: {why}"
+
+    def out_of_range(t, qa):
+        j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
+        return diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
+                           f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+
+    if not np.isfinite(q.sum() + v.sum()):
+        return 0, diverged(t0, "NaN in the state")
+    if has_limits and ((qa < lo).any() or (qa > hi).any()):
+        return 0, out_of_range(t0, qa)
+    RES[0] = res0
+    if res0 > residual_tol:
+        return 0, diverged(t0, f"loop-closure residual {res0:.3g} m exceeds {residual_tol:g} m")
+    N = ROLLOUT_CHUNK
+    ro = fast.cd.rollout()
+    U = np.empty((n + 1, robot.ni))
+    U[0] = v[robot.idx_vi]
+    CH = np.empty((N, 2))
+    F = np.empty((N, 3, robot.na))
+    F[...] = tau_a
+    h = float(T[1] - T[0])
+    dist_rows = None
+    k = 0
+    while k + N < n:  # (the last step, k + 1 = n, is left to the loop: its residual is checked exactly)
+        if disturbance is not None:
+            j = k % DIST_CHUNK
+            if j == 0 or dist_rows is None:
+                dist_rows = _stage_disturbances(disturbance, T[k - j:k - j + DIST_CHUNK], h, robot.na)
+            dd = dist_rows[j:j + N]
+            np.add(dd, tau_a, out=F)
+            DIST[k:k + N] = dd[:, 0]
+        ro.bind(Q[k], U[k], F, Q[k + 1:k + N + 1], V[k + 1:k + N + 1], U[k + 1:k + N + 1], CH)
+        ro()
+        r, viol = CH[:, 0], CH[:, 1]
+        bad = (r != r) | (r > residual_tol)
+        if has_limits:
+            bad |= viol > 0.0
+        RES[k:k + N] = np.concatenate(([RES[k]], r[:-1]))
+        if bad.any():  # the first failing step: the log ends there, its rows as the loop leaves them
+            i = int(np.argmax(bad))
+            kk = k + 1 + i
+            t = float(T[kk])
+            if r[i] != r[i] or (has_limits and viol[i] > 0.0):
+                RES[kk] = 0.0
+                if kk < k + N:
+                    DIST[kk] = 0.0
+                return kk, (diverged(t, "NaN in the state") if r[i] != r[i] else out_of_range(t, Q[kk][iq]))
+            if disturbance is not None and kk == k + N:
+                b0 = kk - kk % DIST_CHUNK
+                DIST[kk] = _stage_disturbances(disturbance, T[b0:b0 + DIST_CHUNK], h, robot.na)[kk - b0, 0]
+            RES[kk] = r[i]
+            return kk, diverged(t, f"loop-closure residual {r[i]:.3g} m exceeds {residual_tol:g} m")
+        RES[k + N] = r[-1]
+        k += N
+        if bar is not None:
+            bar.update(N)
+    return k, None
+
+
 def _stage_disturbances(disturbance, t, h, na):
     """(len(t), 3, na): a time-only disturbance at the stage times t_k + (0, h/2, h) of the steps
     starting at t (one call: the same times as one call per step, t_k + STAGE_TIMES * h)."""
@@ -332,6 +413,7 @@ def simulate(
         stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
         FS, checks = stepper.F, stepper.checks
     fs_tau = None  # the efforts last written into FS
+    dist_rows = None  # stage disturbances of the current DIST_CHUNK block (compiled path)
     lie_blocks = lie_group_blocks(m)
 
     def chart_rate(q0, xi, vel):
@@ -345,6 +427,8 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=n, desc=label or robot.name, unit="step", leave=False, mininterval=0.5)
+    passive = (fast is not None and controller is None and reference is None and actuation is None
+               and n >= ROLLOUT_CHUNK)
     times = T.tolist()  # (Python floats: cheaper arithmetic in the loop, the same values)
     nominal_terms = nominal._fast.reduced_terms if getattr(nominal, "_fast", None) is not None else \
         nominal.reduced_terms
@@ -354,7 +438,16 @@ def simulate(
     res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0  # exact at t = 0
     h = dt
     try:
-        for k in range(n + 1):
+        if passive:  # no Python per step: whole chunks of compiled steps, then the loop below for the rest
+            k0, failure = _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res, tau_a, disturbance,
+                                          has_limits, lo, hi, residual_tol, bar)
+            last = k0
+            if failure is None:
+                q, v = Q[k0], V[k0]
+                stepper = fast.cd.stepper(q, v[ivi], dt)  # (the remaining steps, one call each)
+                FS, checks = stepper.F, stepper.checks
+                res, viol = float(RES[k0]), 0.0
+        for k in range(k0 if passive else 0, n + 1) if failure is None else ():
             t = times[k]
             last = k
             if fast is not None and k:
@@ -418,8 +511,9 @@ def simulate(
                     d1 = DIST[k] = disturbance(t, qa, va)
                 else:  # time-only: the compiled step's three stage times, DIST_CHUNK steps per call
                     j = k % DIST_CHUNK
-                    if j == 0:
-                        dist_rows = _stage_disturbances(disturbance, T[k:k + DIST_CHUNK], h, robot.na)
+                    if j == 0 or dist_rows is None:
+                        b0 = k - j  # (blocks start at multiples of DIST_CHUNK: the same calls either way)
+                        dist_rows = _stage_disturbances(disturbance, T[b0:b0 + DIST_CHUNK], h, robot.na)
                     dd = dist_rows[j]
                     d1 = DIST[k] = dd[0]
             if k == n:

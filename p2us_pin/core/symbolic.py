@@ -140,6 +140,14 @@ class TreeSX:
         return out
 
     @staticmethod
+    def body_inertia(p, j):
+        """(mass, com in the body frame (3 x 1), rotational inertia about the com in the body frame) of body j."""
+        k = 10 * (j - 1)
+        Ixx, Ixy, Iyy, Ixz, Iyz, Izz = (p[k + 4 + i] for i in range(6))
+        Ic = ca.vertcat(ca.horzcat(Ixx, Ixy, Ixz), ca.horzcat(Ixy, Iyy, Iyz), ca.horzcat(Ixz, Iyz, Izz))
+        return p[k], p[k + 1: k + 4], Ic
+
+    @staticmethod
     def inertia_apply(Yw, X):
         """Y X for world inertia (mass, com, Ic) and motion columns X (6 x k)."""
         mass, c, Ic = Yw
@@ -217,11 +225,17 @@ class TreeSX:
         """World position of a point fixed on body j at local position r (numpy)."""
         return ca.mtimes(R[j], ca.SX(np.asarray(r, float).reshape(3, 1))) + t[j]
 
-    def point_jacobian(self, Jc, j, p):
-        """(3 x nv) Jacobian of a world point p moving with body j: Jlin + Jang x p per column."""
+    def point_jacobian(self, Jc, j, p, t=None):
+        """(3 x nv) Jacobian of a world point p moving with body j: Jlin + Jang x p per column (``t``: the
+        joints' world positions of :meth:`kinematics`, used for revolute columns when given)."""
         J = ca.SX(3, self.nv)  # structurally sparse: only the supporting joints' columns
         for k in self.supports(j):
             jm = self.model.joints[k]
+            if t is not None and self.kinds[k][0] == "revolute":
+                # revolute column [t_k x w; w]: t_k x w + w x p = w x (p - t_k), fewer operations
+                w = Jc[k][3:, 0]
+                J[:, jm.idx_v] = cross(w, p - t[k])
+                continue
             for c in range(jm.nv):
                 col = Jc[k][:, c]
                 J[:, jm.idx_v + c] = col[:3] + cross(col[3:], p)
