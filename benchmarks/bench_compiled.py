@@ -4,8 +4,10 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 (spring-balanced mid-workspace pose, initial actuated velocity, no damping, gravity, dt = 1 ms):
 
 * ``step``: µs per step of ``pp.simulate`` with the interpreted backend (RK4 + projection), with the
-  compiled backend (RK4 in independent coordinates + Newton closure, generated C), and the bare
-  compiled steps chained by ``compiled.Stepper`` (the simulate loop's C calls, without the loop);
+  compiled backend (RK4 in independent coordinates + Newton closure, generated C; a passive run goes
+  through the generated rollout, 64 steps per C call), the bare compiled steps chained by
+  ``compiled.Stepper`` (one Python call per step) and the generated rollout alone (``compiled.Rollout``,
+  a C loop writing every step's state); MuJoCo's ``mujoco.rollout`` of one copy (its C loop, Euler);
   MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF (``p2us_pin.core.mjcf``) of the same
   mechanism, spring and initial state; ratios to MuJoCo Euler;
   loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``;
@@ -16,7 +18,7 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
   (plant + controller model), interpreted and compiled, wall seconds of ``run_comparison``;
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
-  seconds by the compiled step mapped over the plants (``compiled.batch_stepper``: one call per step,
+  seconds (``compiled.batch_stepper``: the generated rollout plant by plant, 64 steps per C call,
   one library, per-plant inertias, one thread), against
   ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
 
@@ -92,6 +94,48 @@ def bare_step(fast, q0, v0, spring, n, repeats):
             adv()
         out.append((time.perf_counter() - t0) / n)
         assert st.checks[0] < 1e-9
+    return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
+
+
+def rollout_step(fast, q0, v0, spring, n, repeats):
+    """µs per step of the generated rollout (ROLLOUT_STEPS steps per C call, states written per step)."""
+    cd = fast.cd
+    cd.set_spring(spring.k, spring.rest)
+    cd.set_limits()
+    cd._sh[0] = DT
+    ro = cd.rollout()
+    chunks = max(1, n // C.ROLLOUT_STEPS)
+    out = []
+    for _ in range(repeats):
+        ro.q[:], ro.u[:], ro.F[...] = q0, v0[fast.robot.idx_vi], 0.0
+        t0 = time.perf_counter()
+        for _ in range(chunks):
+            ro()
+            ro.q[:], ro.u[:] = ro.Q[-1], ro.U[-1]
+        out.append((time.perf_counter() - t0) / (chunks * C.ROLLOUT_STEPS))
+        assert ro.checks[:, 0].max() < 1e-9
+    return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
+
+
+def mujoco_rollout_step(robot, spring, q0, v0, n, repeats):
+    """µs per step of ``mujoco.rollout`` of one copy, Euler (MuJoCo's C loop, state recorded per step)."""
+    import mujoco
+    from mujoco import rollout
+
+    from p2us_pin.core import mjcf
+
+    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    d = mujoco.MjData(mjm)
+    d.qpos[:], d.qvel[:] = mjcf.mujoco_state(robot, mjm, q0, v0)
+    mujoco.mj_forward(mjm, d)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    st = np.zeros((1, mujoco.mj_stateSize(mjm, spec)))
+    mujoco.mj_getState(mjm, d, st[0], spec)
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        rollout.rollout(mjm, d, st, nstep=n)
+        out.append((time.perf_counter() - t0) / n)
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
@@ -183,7 +227,7 @@ def batch(name, n_plants, sim_s, seed=11):
     plants = [robot.scaled(rng.uniform(0.7, 1.3, robot.model.njoints - 1)).set_backend("compiled")
               for _ in range(n_plants)]
     n = int(round(sim_s / DT))
-    bs = C.batch_stepper(plants)  # one call steps every plant (casadi map over the compiled step)
+    bs = C.batch_stepper(plants)  # chunked rollouts plant by plant (one C call per 64 steps)
     bs.k[:], bs.rest[:] = spring.k, spring.rest
     bs.q[:] = q0
     bs.u[:] = v0[robot.idx_vi]
@@ -234,6 +278,8 @@ def main(argv=None):
         interp = ours(robot, spring, q0, v0, a.duration, a.repeats, "interpreted")
         comp = ours(fast, spring, q0, v0, a.duration, a.repeats, "compiled")
         bare, bare_min = bare_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
+        roll, roll_min = rollout_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
+        mjr, mjr_min = mujoco_rollout_step(robot, spring, q0, v0, int(a.duration / DT), a.repeats)
         mj = {}
         for integ in ("Euler", "RK4"):
             r = run_mujoco(robot, spring, q0, v0, a.duration, a.repeats, integ)
@@ -243,6 +289,10 @@ def main(argv=None):
             emit({"robot": name, "row": "step", "what": label, **r, "ratio_to_mujoco_euler": r["us_per_step"] / eul})
         emit({"robot": name, "row": "step", "what": "compiled bare step", "us_per_step": bare, "us_min": bare_min,
               "ratio_to_mujoco_euler": bare / eul})
+        emit({"robot": name, "row": "step", "what": "compiled rollout (C loop)", "us_per_step": roll, "us_min": roll_min,
+              "ratio_to_mujoco_euler": roll / eul})
+        emit({"robot": name, "row": "step", "what": "mujoco Euler rollout", "us_per_step": mjr, "us_min": mjr_min,
+              "ratio_to_mujoco_euler": mjr / eul})
         for integ, r in mj.items():
             emit({"robot": name, "row": "step", "what": f"mujoco {integ}", "us_per_step": r["us_per_step"],
                   "loop_error_m": r["loop_error_m"], "energy_drift": r["energy_drift"],
@@ -255,7 +305,7 @@ def main(argv=None):
               "compiled_us_min": tc[1], "compiled_c_call_us": tb[0], "speedup": ti[0] / tc[0], "target_us": 20.0,
               "met": tc[0] <= 20.0})
         emit({"robot": name, "row": "targets", "step_le_mujoco_euler": comp["us_per_step"] <= eul,
-              "bare_step_le_mujoco_euler": bare <= eul})
+              "bare_step_le_mujoco_euler": bare <= eul, "rollout_le_mujoco_rollout": roll <= mjr})
         if name == "p2us" and a.abs_duration > 0:
             r = abs_maneuver(a.abs_duration)
             emit({"robot": name, "row": "abs_maneuver", "sim_s": a.abs_duration, **{f"{k}_{kk}": vv for k, v in r.items()
@@ -265,12 +315,12 @@ def main(argv=None):
             emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s)})
     # table
     print()
-    print(f"{'robot':8} {'row':14} {'what':22} {'us/step':>9} {'x MJ Euler':>10} {'loop err m':>11} {'drift':>9}")
+    print(f"{'robot':8} {'row':14} {'what':26} {'us/step':>9} {'x MJ Euler':>10} {'loop err m':>11} {'drift':>9}")
     for r in rows:
         if r["row"] == "step":
             le = r.get("loop_error_m")
             dr = r.get("energy_drift")
-            print(f"{r['robot']:8} {'step':14} {r['what']:22} {r['us_per_step']:9.1f} {r['ratio_to_mujoco_euler']:10.2f} "
+            print(f"{r['robot']:8} {'step':14} {r['what']:26} {r['us_per_step']:9.1f} {r['ratio_to_mujoco_euler']:10.2f} "
                   f"{'' if le is None else f'{le:.2g}':>11} {'' if dr is None else f'{dr:.2g}':>9}")
         elif r["row"] == "reduced_terms":
             print(f"{r['robot']:8} {'reduced_terms':14} {'interp / compiled':22} {r['interpreted_us']:9.1f} / "
@@ -286,7 +336,8 @@ def main(argv=None):
                   f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s")
         elif r["row"] == "targets":
             print(f"{r['robot']:8} {'target':14} step <= MuJoCo Euler: simulate {'met' if r['step_le_mujoco_euler'] else 'NOT met'}"
-                  f", bare step {'met' if r['bare_step_le_mujoco_euler'] else 'NOT met'}")
+                  f", bare step {'met' if r['bare_step_le_mujoco_euler'] else 'NOT met'}"
+                  f"; C loops: rollout <= MuJoCo rollout {'met' if r['rollout_le_mujoco_rollout'] else 'NOT met'}")
 
 
 if __name__ == "__main__":
