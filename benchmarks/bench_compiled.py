@@ -15,12 +15,16 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
   cache (a new process would pay only the latter);
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
   (plant + controller model), interpreted and compiled, wall seconds of ``run_comparison``;
+* ``stewart_maneuver`` (stewart only): the 10 s run of configs/stewart_sine.toml (Type II, heavy plant, 1 kHz)
+  with rigid legs (efforts saturated at the force limit, held over each step) interpreted and compiled, and
+  with the hydraulic legs (interpreted: their pressures ride in the RK4 stages), wall seconds of ``simulate``;
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
   seconds by the compiled step mapped over the plants (``compiled.batch_stepper``: one call per step,
   one library, per-plant inertias, one thread), against
   ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
 
-Targets (issue 15): compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s.
+Targets (issue 15): compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s, 10 s
+Stewart run (rigid legs, compiled) <= 1 s.
 The machine is shared: compare only numbers of the same run.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_compiled.py [--robots p2us stewart] [--duration 2]``.
@@ -171,6 +175,42 @@ def abs_maneuver(duration):
     return out
 
 
+def stewart_maneuver(duration, label="Type II"):
+    """The 10 s run of configs/stewart_sine.toml (heavy plant, ``label``'s law at 1 kHz, nominal model for the
+    design): rigid legs (``JointEffort`` saturated at the config's force limit, held over each step) on
+    both backends, and the hydraulic legs (continuous actuator states: the interpreted RK4 step)."""
+    from p2us_pin.core.actuation import JointEffort
+    from p2us_pin.core.config.loader import load_config
+    from p2us_pin.core.simulate import simulate
+    from p2us_pin.families.stewart import build
+    from p2us_pin.families.stewart.geometry import StewartGeometry
+
+    cfg = load_config(ROOT / "configs" / "stewart_sine.toml")
+    nominal = build.nominal_robot(cfg)
+    ref = build.leg_reference(nominal, build.trajectory(cfg, StewartGeometry(nominal)), cfg)
+    designs, _ = build.designs(cfg, nominal, ref)
+    i = next(k for k, c in enumerate(cfg.controllers) if c.display == label)
+    out = {}
+    for case, mode, backend in (("rigid", "ideal", "interpreted"), ("rigid", "ideal", "compiled"),
+                                ("hydraulic", "hydraulic", "interpreted")):
+        plant = build.plant(cfg, nominal, cfg.plants[0])
+        if case == "rigid":
+            act, hp = JointEffort(cfg.actuation.force_limit), None
+        else:
+            act, hp = build.actuation(cfg, mode, build.half_stroke(nominal))
+        ctrl = build.controller(cfg, mode, cfg.controllers[i], i, nominal.na, designs.get(i), hp)
+        r0 = ref(0.0)
+        q0 = plant.assemble(r0.qa)
+        v0 = plant.velocity_from_actuated(q0, r0.va)
+        t0 = time.perf_counter()
+        log = simulate(plant, ctrl, duration, cfg.simulation.dt, q0, v0, control_dt=cfg.simulation.control_dt,
+                       nominal=nominal, reference=ref, actuation=act, backend=backend)
+        wall = time.perf_counter() - t0
+        out[f"{case}_{backend}"] = {"wall_s": wall, "loop_wall_s": log.wall_s, "backend": log.meta["backend"],
+                                    "leg_rms_mm": 1e3 * float(np.sqrt(np.mean((log.qa - log.qa_ref) ** 2)))}
+    return out
+
+
 def batch(name, n_plants, sim_s, seed=11):
     """Throughput (simulated s per wall s) of n_plants compiled plants vs MuJoCo rollout of n copies."""
     import mujoco
@@ -261,6 +301,11 @@ def main(argv=None):
             emit({"robot": name, "row": "abs_maneuver", "sim_s": a.abs_duration, **{f"{k}_{kk}": vv for k, v in r.items()
                                                                                     for kk, vv in v.items()},
                   "target_s": 1.0, "met": r["compiled"]["wall_s"] <= 1.0})
+        if name == "stewart" and a.abs_duration > 0:
+            r = stewart_maneuver(a.abs_duration)
+            emit({"robot": name, "row": "stewart_maneuver", "controller": "Type II", "sim_s": a.abs_duration,
+                  **{f"{k}_{kk}": vv for k, v in r.items() for kk, vv in v.items()},
+                  "target_s": 1.0, "met": r["rigid_compiled"]["wall_s"] <= 1.0})
         if a.batch:
             emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s)})
     # table
@@ -281,6 +326,10 @@ def main(argv=None):
         elif r["row"] == "abs_maneuver":
             print(f"{r['robot']:8} {'abs 10 s':14} {'interp / compiled':22} {r['interpreted_wall_s']:.2f} s / "
                   f"{r['compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'})")
+        elif r["row"] == "stewart_maneuver":
+            print(f"{r['robot']:8} {'stewart 10 s':14} {'rigid interp / comp':22} {r['rigid_interpreted_wall_s']:.2f} s / "
+                  f"{r['rigid_compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'}); hydraulic "
+                  f"{r['hydraulic_interpreted_wall_s']:.2f} s")
         elif r["row"] == "batch":
             print(f"{r['robot']:8} {'batch':14} {str(r['plants']) + ' plants':22} ours {r['ours_sim_s_per_wall_s']:.1f}"
                   f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s")

@@ -53,6 +53,7 @@ class AdaptiveBacksteppingSM(Controller):
         super().reset()
         self.D_hat = np.zeros(self.na)
         self.S = np.zeros(self.na)
+        self._dt, self._dt_zeta = 0.0, 0.0 * self._zeta  # dt * zeta of the last interval (a fixed rate: one product)
 
     def compute(self, t, dt, state, terms, ref):
         M = terms.M
@@ -62,14 +63,16 @@ class AdaptiveBacksteppingSM(Controller):
         S += de
         if dt > 0:  # adaptation with the previous S over the elapsed interval, then the new S
             Mi = getattr(terms, "Minv", None)  # M^-T S_prev = (S_prev^T M^-1)^T
-            w = self.S @ Mi if Mi is not None else np.linalg.solve(M.T, self.S)
-            self.D_hat = self.D_hat - (dt * self._zeta) * w
+            w = self.S.dot(Mi) if Mi is not None else np.linalg.solve(M.T, self.S)
+            if dt != self._dt:
+                self._dt, self._dt_zeta = dt, dt * self._zeta
+            self.D_hat = self.D_hat - self._dt_zeta * w
         self.S = S
         u = ref.aa - self._lam_eps * de
         u -= self._b * S
         u -= self._gb * np.tanh(S * self._inv_tau)
-        out = M @ u
-        out += terms.C @ state.va
+        out = M.dot(u)  # (ndarray.dot: the same product as @, at half its call cost on 3-vectors)
+        out += terms.C.dot(state.va)
         out += terms.G
         out += self.D_hat
         return out

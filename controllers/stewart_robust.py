@@ -35,6 +35,8 @@ when the declared uncertainty set does; the eps used is in the design record).
 
 from __future__ import annotations
 
+from math import sqrt
+
 import numpy as np
 
 from ._gains import as_list, parse_gains
@@ -106,7 +108,7 @@ class RobustTypeI(_RobustLaw):
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho(e, e') [N] (see the module docstring)."""
         Kz = np.sqrt(np.sum((self.kp * e + self.kv * de) ** 2))
-        sp = np.sqrt(de @ de) + self.v_d
+        sp = sqrt(de.dot(de)) + self.v_d
         return (self.a_h + self.b_h * sp * sp + self.rho_E * Kz) / (1.0 - self.rho_E)
 
     def compute(self, t, dt, state, terms, ref):
@@ -114,8 +116,8 @@ class RobustTypeI(_RobustLaw):
         de = state.va - ref.va
         rho = self.bound(e, de)
         self.rho = rho
-        mu = self.BtP @ np.concatenate([e, de])
-        nm = np.sqrt(mu @ mu)
+        mu = self.BtP.dot(np.concatenate([e, de]))
+        nm = sqrt(mu.dot(mu))
         self._record_layer(rho * nm / self.eps)
         p = -rho * mu / nm if rho * nm > self.eps else -(rho * rho / self.eps) * mu
         return -self.kp * e - self.kv * de + p
@@ -134,12 +136,13 @@ class RobustTypeII(_RobustLaw):
         d = self.design
         self.s1 = self.gains["s1"]
         self.s1max = float(np.max(self.s1))
+        self._neg_kp = -self.kp
         self.m_max, self.c_C, self.g_max, self.a_d, self.v_d = (float(d[k]) for k in
                                                                ("m_max", "c_C", "g_max", "a_d", "v_d"))
 
     def bound(self, e: np.ndarray, de: np.ndarray) -> float:
         """rho1(e, e') [N] (see the module docstring)."""
-        ne, nde = np.sqrt(e @ e), np.sqrt(de @ de)
+        ne, nde = sqrt(e.dot(e)), sqrt(de.dot(de))  # (Python floats: the same IEEE operations, cheaper)
         return (self.m_max * (self.s1max * nde + self.a_d) + self.c_C * (nde + self.v_d) * (self.s1max * ne + self.v_d)
                 + self.g_max)
 
@@ -150,7 +153,10 @@ class RobustTypeII(_RobustLaw):
         self.rho = rho
         s = de + self.s1 * e
         mu = rho * s
-        nm = np.sqrt(mu @ mu)
+        nm = sqrt(mu.dot(mu))
         self._record_layer(nm / self.eps)
         p = -rho * mu / nm if nm > self.eps else -(rho / self.eps) * mu
-        return -self.kp * e - self.kv * de + p
+        out = self._neg_kp * e  # (-kp) e: the same product as -(kp e)
+        out -= self.kv * de
+        out += p
+        return out

@@ -72,6 +72,7 @@ class JointEffort(Actuation):
         self.limit = None if limit is None else np.asarray(limit, float)
         self.viscous = None if viscous is None else np.asarray(viscous, float)
         self._idx_va = None
+        self._bounds = (None, None, None)  # (limit they were made from, -limit, limit)
 
     def initial_state(self, robot, q, v):
         self._idx_va = robot.idx_va
@@ -79,7 +80,12 @@ class JointEffort(Actuation):
 
     def force(self, t, q, v, xa, u):
         u = np.asarray(u, float)
-        f = u if self.limit is None else np.clip(u, -self.limit, self.limit)
+        if self.limit is None:
+            f = u
+        else:  # np.clip's value (max, then min) without its Python wrapper
+            if self._bounds[0] is not self.limit:
+                self._bounds = (self.limit, -self.limit, self.limit)
+            f = np.minimum(np.maximum(u, self._bounds[1]), self._bounds[2])
         if self.viscous is not None:
             if self._idx_va is None:
                 raise ValueError("JointEffort with viscous friction: call initial_state(robot, q, v) first")

@@ -302,6 +302,17 @@ class PoseActuatedReference:
                 return refs[k]
         return self._at(t)
 
+    def on_grid(self, times) -> list[Reference] | None:
+        """``[self(t) for t in times]`` when every time is a grid time, else None."""
+        if self._grid is None:
+            return None
+        dt, n, refs = self._grid
+        t = np.asarray(times, float)
+        k = np.rint(t / dt).astype(np.int64)
+        if not (len(k) and k.min() >= 0 and k.max() <= n and np.all(np.abs(k * dt - t) < 1e-9)):
+            return None
+        return [refs[i] for i in k.tolist()]
+
     def orientation_error(self, log) -> np.ndarray:
         """Geodesic angle |log(R_ref(t)^T R(q(t)))| [rad] of the task frame at every log sample."""
         m = self.robot.model

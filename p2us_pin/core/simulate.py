@@ -164,14 +164,15 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     K = np.empty(n)
     U = np.empty(n)
     tj, tl = robot.task_joint, robot.task_placement
-    for i in range(n):
-        pin.forwardKinematics(m, d, log.q[i], log.v[i])  # once for the task frame and both energies
-        K[i] = pin.computeKineticEnergy(m, d)
-        Mt = d.oMi[tj] * tl
+    fk, ke, pe, oMi = pin.forwardKinematics, pin.computeKineticEnergy, pin.computePotentialEnergy, d.oMi
+    for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+        fk(m, d, qi, vi)  # once for the task frame and both energies
+        K[i] = ke(m, d)
+        Mt = oMi[tj] * tl
         X[i, :3] = Mt.translation
         if robot.nx == 6:
             X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
-        U[i] = pin.computePotentialEnergy(m, d)
+        U[i] = pe(m, d)
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
@@ -346,6 +347,22 @@ def simulate(
 
         bar = tqdm(total=n, desc=label or robot.name, unit="step", leave=False, mininterval=0.5)
     times = T.tolist()  # (Python floats: cheaper arithmetic in the loop, the same values)
+    # a reference sampled on the grid beforehand (``on_grid``: the objects its calls would give), logged at once
+    refs = getattr(reference, "on_grid", None)
+    refs = refs(T) if refs is not None else None
+    if refs is not None:
+        QR[:] = [r.qa for r in refs]
+        if all(r.x is not None for r in refs):
+            XR[:] = [r.x for r in refs]
+        else:
+            for i, r in enumerate(refs):
+                if r.x is not None:
+                    XR[i] = r.x
+    unlogged = False  # a check failed before the reference of that step was logged
+    na_shape = (robot.na,)
+
+    def fsum(a):  # a sum that is finite iff every entry is (save overflow, as ndarray.sum): 4x cheaper on small arrays
+        return sum(a.tolist())
     nominal_terms = nominal._fast.reduced_terms if getattr(nominal, "_fast", None) is not None else \
         nominal.reduced_terms
     t0 = time.perf_counter()
@@ -362,12 +379,14 @@ def simulate(
                 qa, va = (q[iq], v[ia]) if need_qa else (None, None)
                 if not res == res:
                     failure = diverged(t, "NaN in the state")
+                    unlogged = True
                     break
                 if has_limits and viol > 0.0:
                     qa = q[iq]
                     j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
                     failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
                                           f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                    unlogged = True
                     break
             else:
                 Q[k], V[k] = q, v
@@ -375,23 +394,28 @@ def simulate(
             # ---- checks (a NaN or inf anywhere makes the sum non-finite)
             if fast is not None and k:
                 pass
-            elif not np.isfinite(q.sum() + v.sum()):
+            elif not isfinite(fsum(q) + fsum(v)):
                 failure = diverged(t, "NaN in the state")
+                unlogged = True
                 break
             elif has_limits and ((qa < lo).any() or (qa > hi).any()):
                 j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
                 failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
                                       f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                unlogged = True
                 break
             # ---- control (zero-order hold)
-            ref = reference(t) if reference is not None else None
-            if ref is not None:
-                QR[k] = ref.qa
-                if ref.x is not None:
-                    XR[k] = ref.x
+            if refs is not None:
+                ref = refs[k]
+            else:
+                ref = reference(t) if reference is not None else None
+                if ref is not None:
+                    QR[k] = ref.qa
+                    if ref.x is not None:
+                        XR[k] = ref.x
             if controller is not None and k % ctrl_every == 0:
                 # (the compiled path's qa, va are fresh arrays used by nothing else: no copies)
-                state = (State(t, q, v, qa, va) if fast is not None and xa is None else
+                state = (State(t, q, v, qa, va, None if xa is None else xa.copy()) if fast is not None else
                          State(t, q, v, qa.copy(), va.copy(), None if xa is None else xa.copy()))
                 try:
                     terms = nominal_terms(q, v) if consumes == "reduced" else None
@@ -399,18 +423,22 @@ def simulate(
                     failure = f"simulation stopped at t = {t:.4f} s: {exc}"
                     break
                 if actuation is None:
-                    tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-                    if not isfinite(tau_a.sum()):
+                    tau_a = np.asarray(controller(t, state, terms, ref), float)
+                    if tau_a.shape != na_shape:
+                        tau_a = tau_a.reshape(robot.na)
+                    if not isfinite(fsum(tau_a)):
                         failure = diverged(t, "the controller returned a non-finite effort")
                         break
                 else:
                     command = np.asarray(controller(t, state, terms, ref), float).reshape(-1)
-                    if not np.isfinite(command.sum()):
+                    if not isfinite(fsum(command)):
                         failure = diverged(t, "the controller returned a non-finite command")
                         break
             if actuation is not None:
                 XA[k], UC[k] = xa, command
-                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float).reshape(robot.na)
+                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float)
+                if tau_a.shape != na_shape:
+                    tau_a = tau_a.reshape(robot.na)
             TAU[k] = tau_a
             d1 = None
             if disturbance is not None:
@@ -420,8 +448,8 @@ def simulate(
                     j = k % DIST_CHUNK
                     if j == 0:
                         dist_rows = _stage_disturbances(disturbance, T[k:k + DIST_CHUNK], h, robot.na)
+                        DIST[k:k + DIST_CHUNK] = dist_rows[:, 0]  # (logged per chunk; rows past a failure are cut)
                     dd = dist_rows[j]
-                    d1 = DIST[k] = dd[0]
             if k == n:
                 RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
                 if RES[k] > residual_tol:
@@ -495,6 +523,9 @@ def simulate(
     if bar is not None:
         bar.close()
     end = last + 1
+    if unlogged and refs is not None:  # as if evaluated step by step: no reference at the failed step
+        QR[last] = np.nan
+        XR[last] = np.nan
     log = SimulationLog(
         T[:end], Q[:end], V[:end], Q[:end][:, iq], V[:end][:, ia], TAU[:end], DIST[:end], RES[:end],
         x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,

@@ -144,6 +144,18 @@ class ActuatedReference:
                 return Reference(qa[k], va[k], aa[k], X[k], Xd[k], Xdd[k])
         return self.off_grid(t)
 
+    def on_grid(self, times) -> list[Reference] | None:
+        """``[self(t) for t in times]`` in one pass when every time is a grid time (the simulation
+        loop's look-up before its first step), else None."""
+        if self._grid is None:
+            return None
+        dt, n, X, Xd, Xdd, qa, va, aa = self._grid
+        t = np.asarray(times, float)
+        k = np.rint(t / dt).astype(np.int64)
+        if not (len(k) and k.min() >= 0 and k.max() <= n and np.all(np.abs(k * dt - t) < 1e-9)):
+            return None
+        return [Reference(*r) for r in zip(qa[k], va[k], aa[k], X[k], Xd[k], Xdd[k])]
+
     def off_grid(self, t: float) -> Reference:
         """The reference at a time off the grid: the task sample and its IK image."""
         x, xd, xdd = self.traj.x(t), self.traj.xd(t), self.traj.xdd(t)
