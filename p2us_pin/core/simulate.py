@@ -156,6 +156,16 @@ def chart_velocity(model: pin.Model, lie_blocks, q0: np.ndarray, xi: np.ndarray,
     return out
 
 
+def _placement_views(oMi, j):
+    """(translation, rotation) arrays that are views of the placement ``oMi[j]`` stored in the data (so
+    they follow every forward kinematics), or None where the bindings hand out copies (checked by
+    writing a probe placement into the storage: the caller's next forward kinematics overwrites it)."""
+    M = oMi[j]
+    tr, rot = M.translation, M.rotation
+    oMi[j] = pin.SE3(np.eye(3), np.array([1.0, 2.0, 3.0]))
+    return (tr, rot) if tr.tolist() == [1.0, 2.0, 3.0] and rot[0, 0] == 1.0 else None
+
+
 def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
     """Task position and energies of every logged state (off the hot path)."""
     n = len(log.t)
@@ -165,14 +175,27 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     U = np.empty(n)
     tj, tl = robot.task_joint, robot.task_placement
     fk, ke, pe, oMi = pin.forwardKinematics, pin.computeKineticEnergy, pin.computePotentialEnergy, d.oMi
-    for i, (qi, vi) in enumerate(zip(log.q, log.v)):
-        fk(m, d, qi, vi)  # once for the task frame and both energies
-        K[i] = ke(m, d)
-        Mt = oMi[tj] * tl
-        X[i, :3] = Mt.translation
-        if robot.nx == 6:
-            X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
-        U[i] = pe(m, d)
+    tr = _placement_views(oMi, tj) if n and tl.isIdentity() else None
+    if tr is not None:  # the task frame is the joint's: read its placement in place (no SE3 objects per state)
+        tr, rot = tr
+        rows = []
+        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+            fk(m, d, qi, vi)  # once for the task frame and both energies
+            K[i] = ke(m, d)
+            rows.append(tr.copy())
+            if robot.nx == 6:
+                X[i, 3:] = pin.rpy.matrixToRpy(rot)
+            U[i] = pe(m, d)
+        X[:, :3] = rows
+    else:
+        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+            fk(m, d, qi, vi)
+            K[i] = ke(m, d)
+            Mt = oMi[tj] * tl
+            X[i, :3] = Mt.translation
+            if robot.nx == 6:
+                X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
+            U[i] = pe(m, d)
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
