@@ -453,7 +453,9 @@ def simulate(
                         failure = diverged(t, "the controller returned a non-finite effort")
                         break
                 else:
-                    command = np.asarray(controller(t, state, terms, ref), float).reshape(-1)
+                    command = np.asarray(controller(t, state, terms, ref), float)
+                    if command.ndim != 1:
+                        command = command.reshape(-1)
                     if not isfinite(fsum(command)):
                         failure = diverged(t, "the controller returned a non-finite command")
                         break
