@@ -113,7 +113,7 @@ class EndStops:
     def force(self, y, yd):
         pen = np.abs(y) - self.ys
         if not (pen > 0).any():
-            return np.zeros_like(y)
+            return np.zeros(np.shape(y))  # (np.zeros_like's wrapper costs 5x this per stage)
         sg = np.sign(y)
         return np.where(pen > 0, -sg * np.maximum(0.0, self.k * pen + self.c * sg * yd), 0.0)
 
@@ -146,7 +146,7 @@ class IdealLegActuation(_LegActuation):
         return np.zeros(0)
 
     def force(self, t, q, v, xa, u):
-        return np.clip(u, -self.limit, self.limit) + self.stops.force(q[self._iq], v[self._iv])
+        return np.minimum(np.maximum(u, -self.limit), self.limit) + self.stops.force(q[self._iq], v[self._iv])
 
     def rate(self, t, q, v, xa, u):
         return xa
@@ -208,7 +208,8 @@ class HydraulicActuation(_LegActuation):
         QL = CL * (P[0] - P[1])
         flow = self._l_s * (QL - Q) + self._sP * yd  # rows: Q_A - A1 y' - Q_L, -Q_B + A2 y' + Q_L
         dP = (beta / (self._cV + self._sV * y)) * flow
-        return np.concatenate([(np.clip(u, -1.0, 1.0) - xv) / tau, dP.ravel()])
+        # (np.minimum(np.maximum(.)): np.clip's value without its Python wrapper, at every RK4 stage)
+        return np.concatenate([(np.minimum(np.maximum(u, -1.0), 1.0) - xv) / tau, dP.ravel()])
 
     def force(self, t, q, v, xa, u):
         n = self.n
