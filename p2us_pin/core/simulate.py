@@ -181,9 +181,8 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
             j = k % DIST_CHUNK
             if j == 0 or dist_rows is None:
                 dist_rows = _stage_disturbances(disturbance, T[k - j:k - j + DIST_CHUNK], h, robot.na)
-            dd = dist_rows[j:j + N]
-            np.add(dd, tau_a, out=F)
-            DIST[k:k + N] = dd[:, 0]
+                DIST[k - j:k - j + DIST_CHUNK] = dist_rows[:, 0]  # (as the loop logs them: per block)
+            np.add(dist_rows[j:j + N], tau_a, out=F)
         ro.bind(Q[k], U[k], F, Q[k + 1:k + N + 1], V[k + 1:k + N + 1], U[k + 1:k + N + 1], CH)
         ro()
         r, viol = CH[:, 0], CH[:, 1]
@@ -197,12 +196,9 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
             t = float(T[kk])
             if r[i] != r[i] or (has_limits and viol[i] > 0.0):
                 RES[kk] = 0.0
-                if kk < k + N:
-                    DIST[kk] = 0.0
                 return kk, (diverged(t, "NaN in the state") if r[i] != r[i] else out_of_range(t, Q[kk][iq]))
-            if disturbance is not None and kk == k + N:
-                b0 = kk - kk % DIST_CHUNK
-                DIST[kk] = _stage_disturbances(disturbance, T[b0:b0 + DIST_CHUNK], h, robot.na)[kk - b0, 0]
+            if disturbance is not None and kk % DIST_CHUNK == 0:  # (the loop logs the next block there)
+                DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
             RES[kk] = r[i]
             return kk, diverged(t, f"loop-closure residual {r[i]:.3g} m exceeds {residual_tol:g} m")
         RES[k + N] = r[-1]
@@ -237,6 +233,16 @@ def chart_velocity(model: pin.Model, lie_blocks, q0: np.ndarray, xi: np.ndarray,
     return out
 
 
+def _placement_views(oMi, j):
+    """(translation, rotation) arrays that are views of the placement ``oMi[j]`` stored in the data (so
+    they follow every forward kinematics), or None where the bindings hand out copies (checked by
+    writing a probe placement into the storage: the caller's next forward kinematics overwrites it)."""
+    M = oMi[j]
+    tr, rot = M.translation, M.rotation
+    oMi[j] = pin.SE3(np.eye(3), np.array([1.0, 2.0, 3.0]))
+    return (tr, rot) if tr.tolist() == [1.0, 2.0, 3.0] and rot[0, 0] == 1.0 else None
+
+
 def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> SimulationLog:
     """Task position and energies of every logged state (off the hot path)."""
     n = len(log.t)
@@ -245,14 +251,28 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     K = np.empty(n)
     U = np.empty(n)
     tj, tl = robot.task_joint, robot.task_placement
-    for i in range(n):
-        pin.forwardKinematics(m, d, log.q[i], log.v[i])  # once for the task frame and both energies
-        K[i] = pin.computeKineticEnergy(m, d)
-        Mt = d.oMi[tj] * tl
-        X[i, :3] = Mt.translation
-        if robot.nx == 6:
-            X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
-        U[i] = pin.computePotentialEnergy(m, d)
+    fk, ke, pe, oMi = pin.forwardKinematics, pin.computeKineticEnergy, pin.computePotentialEnergy, d.oMi
+    tr = _placement_views(oMi, tj) if n and tl.isIdentity() else None
+    if tr is not None:  # the task frame is the joint's: read its placement in place (no SE3 objects per state)
+        tr, rot = tr
+        rows = []
+        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+            fk(m, d, qi, vi)  # once for the task frame and both energies
+            K[i] = ke(m, d)
+            rows.append(tr.copy())
+            if robot.nx == 6:
+                X[i, 3:] = pin.rpy.matrixToRpy(rot)
+            U[i] = pe(m, d)
+        X[:, :3] = rows
+    else:
+        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+            fk(m, d, qi, vi)
+            K[i] = ke(m, d)
+            Mt = oMi[tj] * tl
+            X[i, :3] = Mt.translation
+            if robot.nx == 6:
+                X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
+            U[i] = pe(m, d)
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log
@@ -430,6 +450,22 @@ def simulate(
     passive = (fast is not None and controller is None and reference is None and actuation is None
                and n >= ROLLOUT_CHUNK)
     times = T.tolist()  # (Python floats: cheaper arithmetic in the loop, the same values)
+    # a reference sampled on the grid beforehand (``on_grid``: the objects its calls would give), logged at once
+    refs = getattr(reference, "on_grid", None)
+    refs = refs(T) if refs is not None else None
+    if refs is not None:
+        QR[:] = [r.qa for r in refs]
+        if all(r.x is not None for r in refs):
+            XR[:] = [r.x for r in refs]
+        else:
+            for i, r in enumerate(refs):
+                if r.x is not None:
+                    XR[i] = r.x
+    unlogged = False  # a check failed before the reference of that step was logged
+    na_shape = (robot.na,)
+
+    def fsum(a):  # a sum that is finite iff every entry is (save overflow, as ndarray.sum): 4x cheaper on small arrays
+        return sum(a.tolist())
     nominal_terms = nominal._fast.reduced_terms if getattr(nominal, "_fast", None) is not None else \
         nominal.reduced_terms
     t0 = time.perf_counter()
@@ -455,12 +491,14 @@ def simulate(
                 qa, va = (q[iq], v[ia]) if need_qa else (None, None)
                 if not res == res:
                     failure = diverged(t, "NaN in the state")
+                    unlogged = True
                     break
                 if has_limits and viol > 0.0:
                     qa = q[iq]
                     j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
                     failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
                                           f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                    unlogged = True
                     break
             else:
                 Q[k], V[k] = q, v
@@ -468,23 +506,28 @@ def simulate(
             # ---- checks (a NaN or inf anywhere makes the sum non-finite)
             if fast is not None and k:
                 pass
-            elif not np.isfinite(q.sum() + v.sum()):
+            elif not isfinite(fsum(q) + fsum(v)):
                 failure = diverged(t, "NaN in the state")
+                unlogged = True
                 break
             elif has_limits and ((qa < lo).any() or (qa > hi).any()):
                 j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
                 failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
                                       f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                unlogged = True
                 break
             # ---- control (zero-order hold)
-            ref = reference(t) if reference is not None else None
-            if ref is not None:
-                QR[k] = ref.qa
-                if ref.x is not None:
-                    XR[k] = ref.x
+            if refs is not None:
+                ref = refs[k]
+            else:
+                ref = reference(t) if reference is not None else None
+                if ref is not None:
+                    QR[k] = ref.qa
+                    if ref.x is not None:
+                        XR[k] = ref.x
             if controller is not None and k % ctrl_every == 0:
                 # (the compiled path's qa, va are fresh arrays used by nothing else: no copies)
-                state = (State(t, q, v, qa, va) if fast is not None and xa is None else
+                state = (State(t, q, v, qa, va, None if xa is None else xa.copy()) if fast is not None else
                          State(t, q, v, qa.copy(), va.copy(), None if xa is None else xa.copy()))
                 try:
                     terms = nominal_terms(q, v) if consumes == "reduced" else None
@@ -492,18 +535,24 @@ def simulate(
                     failure = f"simulation stopped at t = {t:.4f} s: {exc}"
                     break
                 if actuation is None:
-                    tau_a = np.asarray(controller(t, state, terms, ref), float).reshape(robot.na)
-                    if not isfinite(tau_a.sum()):
+                    tau_a = np.asarray(controller(t, state, terms, ref), float)
+                    if tau_a.shape != na_shape:
+                        tau_a = tau_a.reshape(robot.na)
+                    if not isfinite(fsum(tau_a)):
                         failure = diverged(t, "the controller returned a non-finite effort")
                         break
                 else:
-                    command = np.asarray(controller(t, state, terms, ref), float).reshape(-1)
-                    if not np.isfinite(command.sum()):
+                    command = np.asarray(controller(t, state, terms, ref), float)
+                    if command.ndim != 1:
+                        command = command.reshape(-1)
+                    if not isfinite(fsum(command)):
                         failure = diverged(t, "the controller returned a non-finite command")
                         break
             if actuation is not None:
                 XA[k], UC[k] = xa, command
-                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float).reshape(robot.na)
+                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float)
+                if tau_a.shape != na_shape:
+                    tau_a = tau_a.reshape(robot.na)
             TAU[k] = tau_a
             d1 = None
             if disturbance is not None:
@@ -514,8 +563,8 @@ def simulate(
                     if j == 0 or dist_rows is None:
                         b0 = k - j  # (blocks start at multiples of DIST_CHUNK: the same calls either way)
                         dist_rows = _stage_disturbances(disturbance, T[b0:b0 + DIST_CHUNK], h, robot.na)
+                        DIST[b0:b0 + DIST_CHUNK] = dist_rows[:, 0]  # (logged per chunk; rows past a failure are cut)
                     dd = dist_rows[j]
-                    d1 = DIST[k] = dd[0]
             if k == n:
                 RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
                 if RES[k] > residual_tol:
@@ -589,6 +638,9 @@ def simulate(
     if bar is not None:
         bar.close()
     end = last + 1
+    if unlogged and refs is not None:  # as if evaluated step by step: no reference at the failed step
+        QR[last] = np.nan
+        XR[last] = np.nan
     log = SimulationLog(
         T[:end], Q[:end], V[:end], Q[:end][:, iq], V[:end][:, ia], TAU[:end], DIST[:end], RES[:end],
         x_ref=None if XR is None else XR[:end], qa_ref=None if QR is None else QR[:end], wall_s=wall,
