@@ -25,7 +25,12 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
   one library, per-plant inertias, one thread), against
   ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
 
-Targets (issue 15): compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s, 10 s
+* ``paired``: the compiled passive ``simulate`` against a Python loop of ``mj_step`` (Euler), and the
+  generated rollout against ``mujoco.rollout`` of one copy, alternated over ``--rounds`` rounds of 500
+  steps (each side's best round, and the range and median of the per-round ratios: the ratio
+  least affected by the shared machine's slow spells).
+
+Targets: compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s, 10 s
 Stewart run (rigid legs, compiled) <= 1 s.
 The machine is shared: compare only numbers of the same run.
 
@@ -255,7 +260,7 @@ def stewart_maneuver(duration, label="Type II"):
     return out
 
 
-def batch(name, n_plants, sim_s, seed=11):
+def batch(name, n_plants, sim_s, seed=11, rounds=3):
     """Throughput (simulated s per wall s) of n_plants compiled plants vs MuJoCo rollout of n copies."""
     import mujoco
     from mujoco import rollout
@@ -268,13 +273,6 @@ def batch(name, n_plants, sim_s, seed=11):
               for _ in range(n_plants)]
     n = int(round(sim_s / DT))
     bs = C.batch_stepper(plants)  # chunked rollouts plant by plant (one C call per 64 steps)
-    bs.k[:], bs.rest[:] = spring.k, spring.rest
-    bs.q[:] = q0
-    bs.u[:] = v0[robot.idx_vi]
-    t0 = time.perf_counter()
-    bs.run(n, DT)
-    ours_wall = time.perf_counter() - t0
-    assert np.all(bs.residual < 1e-9), bs.residual.max()
     mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
     d = mujoco.MjData(mjm)
     qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
@@ -284,11 +282,73 @@ def batch(name, n_plants, sim_s, seed=11):
     st = np.zeros(mujoco.mj_stateSize(mjm, spec))
     mujoco.mj_getState(mjm, d, st, spec)
     init = np.tile(st, (n_plants, 1))
-    t0 = time.perf_counter()
-    rollout.rollout(mjm, d, init, nstep=n)
-    mj_wall = time.perf_counter() - t0
-    return {"plants": n_plants, "sim_s_each": sim_s, "ours_wall_s": ours_wall, "mujoco_wall_s": mj_wall,
-            "ours_sim_s_per_wall_s": n_plants * sim_s / ours_wall, "mujoco_sim_s_per_wall_s": n_plants * sim_s / mj_wall}
+    ours, mj = [], []
+    for _ in range(rounds):  # alternated, so that a slow spell of the shared machine hits both sides
+        bs.k[:], bs.rest[:] = spring.k, spring.rest
+        bs.q[:] = q0
+        bs.u[:] = v0[robot.idx_vi]
+        t0 = time.perf_counter()
+        bs.run(n, DT)
+        ours.append(time.perf_counter() - t0)
+        assert np.all(bs.max_residual < 1e-9), bs.max_residual.max()
+        t0 = time.perf_counter()
+        rollout.rollout(mjm, d, init, nstep=n)
+        mj.append(time.perf_counter() - t0)
+    ratio = np.array(mj) / np.array(ours)  # throughput ours / MuJoCo, per round
+    return {"plants": n_plants, "sim_s_each": sim_s, "rounds": rounds, "ours_wall_s": min(ours), "mujoco_wall_s": min(mj),
+            "ours_sim_s_per_wall_s": n_plants * sim_s / min(ours), "mujoco_sim_s_per_wall_s": n_plants * sim_s / min(mj),
+            "ratio_per_round_min": float(ratio.min()), "ratio_per_round_max": float(ratio.max())}
+
+
+def paired_steps(name, n, rounds):
+    """µs per step, alternated round by round (each side's best round, and the per-round ratios):
+    the compiled passive ``simulate`` vs a Python loop of ``mj_step`` (Euler), and the generated rollout
+    vs ``mujoco.rollout`` of one copy (both C loops writing every step's state)."""
+    import mujoco
+    from mujoco import rollout
+
+    from p2us_pin.core import mjcf
+
+    robot, spring, q0, v0 = setup(name)
+    fast = pp.load_robot(name).set_backend("compiled")
+    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    d = mujoco.MjData(mjm)
+    qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    d.qpos[:], d.qvel[:] = qpos, qvel
+    mujoco.mj_forward(mjm, d)
+    st = np.zeros((1, mujoco.mj_stateSize(mjm, spec)))
+    mujoco.mj_getState(mjm, d, st[0], spec)
+    cd = fast._fast.cd
+    out = {k: [] for k in ("simulate", "mj_step", "rollout", "mj_rollout")}
+    for _ in range(rounds):
+        log = pp.simulate(fast, None, n * DT, DT, q0, v0, spring=spring)
+        out["simulate"].append(log.wall_s / log.meta["steps"])
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(mjm, d)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(mjm, d)
+        out["mj_step"].append((time.perf_counter() - t0) / n)
+        cd.set_spring(spring.k, spring.rest)
+        cd.set_limits()
+        cd._sh[0] = DT
+        ro = cd.rollout()
+        ro.q[:], ro.u[:], ro.F[...] = q0, v0[robot.idx_vi], 0.0
+        chunks = max(1, n // C.ROLLOUT_STEPS)
+        t0 = time.perf_counter()
+        for _ in range(chunks):
+            ro()
+            ro.q[:], ro.u[:] = ro.Q[-1], ro.U[-1]
+        out["rollout"].append((time.perf_counter() - t0) / (chunks * C.ROLLOUT_STEPS))
+        t0 = time.perf_counter()
+        rollout.rollout(mjm, d, st, nstep=n)
+        out["mj_rollout"].append((time.perf_counter() - t0) / n)
+    o = {k: np.array(v) * 1e6 for k, v in out.items()}
+    r1, r2 = o["simulate"] / o["mj_step"], o["rollout"] / o["mj_rollout"]
+    return {"rounds": rounds, "steps": n, **{f"{k}_us": float(v.min()) for k, v in o.items()},
+            "simulate_over_mj_step": [float(r1.min()), float(np.median(r1)), float(r1.max())],
+            "rollout_over_mj_rollout": [float(r2.min()), float(np.median(r2)), float(r2.max())]}
 
 
 def main(argv=None):
@@ -300,6 +360,7 @@ def main(argv=None):
     ap.add_argument("--batch", type=int, default=64, help="plants in the batch row (0: skip)")
     ap.add_argument("--batch-s", type=float, default=0.5, help="simulated s per plant in the batch row")
     ap.add_argument("--no-compile-time", action="store_true", help="skip the cold-compile row")
+    ap.add_argument("--rounds", type=int, default=7, help="alternated rounds of the paired and batch rows")
     a = ap.parse_args(argv)
     from p2us_mujoco import run_mujoco
 
@@ -356,8 +417,9 @@ def main(argv=None):
             emit({"robot": name, "row": "stewart_maneuver", "controller": "Type II", "sim_s": a.abs_duration,
                   **{f"{k}_{kk}": vv for k, v in r.items() for kk, vv in v.items()},
                   "target_s": 1.0, "met": r["rigid_compiled"]["wall_s"] <= 1.0})
+        emit({"robot": name, "row": "paired", **paired_steps(name, 500, a.rounds)})
         if a.batch:
-            emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s)})
+            emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s, rounds=max(1, a.rounds // 2))})
     # table
     print()
     print(f"{'robot':8} {'row':14} {'what':26} {'us/step':>9} {'x MJ Euler':>10} {'loop err m':>11} {'drift':>9}")
@@ -381,8 +443,15 @@ def main(argv=None):
                   f"{r['rigid_compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'}); hydraulic "
                   f"{r['hydraulic_interpreted_wall_s']:.2f} s")
         elif r["row"] == "batch":
-            print(f"{r['robot']:8} {'batch':14} {str(r['plants']) + ' plants':22} ours {r['ours_sim_s_per_wall_s']:.1f}"
-                  f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s")
+            print(f"{r['robot']:8} {'batch':14} {str(r['plants']) + ' plants':26} ours {r['ours_sim_s_per_wall_s']:.1f}"
+                  f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s (ours / MuJoCo per round "
+                  f"{r['ratio_per_round_min']:.2f}-{r['ratio_per_round_max']:.2f}, {r['rounds']} rounds)")
+        elif r["row"] == "paired":
+            a1, a2 = r["simulate_over_mj_step"], r["rollout_over_mj_rollout"]
+            print(f"{r['robot']:8} {'paired':14} {str(r['rounds']) + ' alternated rounds':26} simulate {r['simulate_us']:.1f} / "
+                  f"mj_step {r['mj_step_us']:.1f} us (x{a1[0]:.2f}-{a1[2]:.2f}, median {a1[1]:.2f}); rollout "
+                  f"{r['rollout_us']:.1f} / MuJoCo rollout {r['mj_rollout_us']:.1f} us (x{a2[0]:.2f}-{a2[2]:.2f}, median "
+                  f"{a2[1]:.2f})")
         elif r["row"] == "targets":
             print(f"{r['robot']:8} {'target':14} step <= MuJoCo Euler: simulate {'met' if r['step_le_mujoco_euler'] else 'NOT met'}"
                   f", bare step {'met' if r['bare_step_le_mujoco_euler'] else 'NOT met'}"

@@ -196,9 +196,10 @@ class _Wave:
 
 @pytest.mark.parametrize("case", ["free", "disturbed", "leaves range"])
 def test_passive_rollout_chunks_equal_step_by_step(p2us_fast, monkeypatch, case):
-    """A passive run in whole compiled rollout chunks (one C call per ROLLOUT_STEPS steps) gives the
-    step-by-step run's log bit for bit: states, residuals, disturbances, and a failure inside a chunk
-    at the same step with the same message."""
+    """A passive run in compiled rollout chunks (one C call per ROLLOUT_STEPS steps; 400 steps: six
+    whole chunks, a partial one of 15 steps, the last step by the loop) gives the step-by-step run's
+    log bit for bit: states, residuals, disturbances, and a failure inside a chunk at the same step
+    with the same message."""
     from p2us_pin.core import simulate as S
 
     _, spring, q0, v0, _ = _setup("p2us")

@@ -239,6 +239,7 @@ class CompiledDynamics:
         self._slo, self._shi = np.full(na, -np.inf), np.full(na, np.inf)
         self._sqn, self._svn, self._sun, self._schk = np.zeros(nq), np.zeros(nv), np.zeros(ni), np.zeros(2)
         self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk)
+        self._stepper = self._rollout = None  # made on first use (a buffer costs ~0.1 ms to bind), then reused
 
     def _bind_step(self, q, u, q_next, v_next, u_next, checks):
         """A buffer of the step function reading (q, u) and writing (q+, v+, u+, [residual, violation]);
@@ -251,8 +252,11 @@ class CompiledDynamics:
         return buf, call
 
     def rollout(self) -> "Rollout":
-        """A :class:`Rollout` of this object (springs, h, inertias and limits: this object's arrays)."""
-        return Rollout(self)
+        """The :class:`Rollout` of this object (springs, h, inertias and limits: this object's arrays);
+        one per object, reused (rebind it with :meth:`Rollout.bind`)."""
+        if self._rollout is None:
+            self._rollout = Rollout(self)
+        return self._rollout
 
     def fork(self) -> "CompiledDynamics":
         """A view of the same compiled library with its own argument/result buffers (one per robot:
@@ -311,8 +315,13 @@ class CompiledDynamics:
         return self._sqn, self._svn, float(self._schk[0]), float(self._schk[1])
 
     def stepper(self, q, u, h) -> "Stepper":
-        """A :class:`Stepper` from (q, u) with step h (efforts, springs, limits: this object's)."""
-        return Stepper(self, q, u, h)
+        """The :class:`Stepper` of this object, reset to (q, u) with step h (efforts, springs, limits: this
+        object's); one per object, reused (a new simulation resets it)."""
+        if self._stepper is None:
+            self._stepper = Stepper(self, q, u, h)
+        else:
+            self._stepper.reset(q, u, h)
+        return self._stepper
 
 
 class Stepper:
@@ -335,6 +344,14 @@ class Stepper:
         self._calls = (ab[1], ba[1])
         self._i = 0
         self._cd = cd
+
+    def reset(self, q, u, h) -> None:
+        """Start again from (q, u) with step h."""
+        self._q[0][:] = q
+        self._u[0][:] = u
+        self._i = 0
+        self.checks[:] = 0.0
+        self._cd._sh[0] = h
 
     def advance(self):
         """One step: (q+, v+), the stepper's own arrays (valid until the step after next)."""

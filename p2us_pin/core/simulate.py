@@ -140,7 +140,8 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     """The compiled steps of a passive run (held efforts ``tau_a``, an optional time-only disturbance) in
     whole chunks of ``ROLLOUT_CHUNK`` steps, one C call each, written straight into the log rows.
 
-    ``tau_a`` is the run's held effort (zero: no controller). The same checks as the step-by-step loop,
+    ``tau_a`` is the run's held effort (zero: no controller). A last, partial chunk computes a whole
+    chunk into scratch rows and keeps the steps it needs (the steps past them are discarded unchecked). The same checks as the step-by-step loop,
     in its order, on the chunk's results: the initial state
     (finite, in range, loop residual), then per step NaN, limits and residual (the first failing step
     ends the log there with the loop's message). Returns (k, failure): k the last logged step (the
@@ -166,30 +167,38 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     RES[0] = res0
     if res0 > residual_tol:
         return 0, diverged(t0, f"loop-closure residual {res0:.3g} m exceeds {residual_tol:g} m")
-    N = ROLLOUT_CHUNK
     ro = fast.cd.rollout()
+    N = ro.steps
+    h = float(T[1] - T[0])
+    fast.cd._sh[0] = h  # (the step of the rollout, as of the stepper: the buffers' shared h)
     U = np.empty((n + 1, robot.ni))
     U[0] = v[robot.idx_vi]
     CH = np.empty((N, 2))
     F = np.empty((N, 3, robot.na))
     F[...] = tau_a
-    h = float(T[1] - T[0])
     dist_rows = None
     k = 0
-    while k + N < n:  # (the last step, k + 1 = n, is left to the loop: its residual is checked exactly)
+    QS, VS, US = np.empty((N, robot.nq)), np.empty((N, robot.nv)), np.empty((N, robot.ni))  # (a last, partial chunk)
+    while k + 1 < n:  # (the last step, k + 1 = n, is left to the loop: its residual is checked exactly)
+        m = min(N, n - 1 - k)  # steps of this chunk kept (a partial chunk computes N and keeps m)
         if disturbance is not None:
             j = k % DIST_CHUNK
             if j == 0 or dist_rows is None:
                 dist_rows = _stage_disturbances(disturbance, T[k - j:k - j + DIST_CHUNK], h, robot.na)
                 DIST[k - j:k - j + DIST_CHUNK] = dist_rows[:, 0]  # (as the loop logs them: per block)
-            np.add(dist_rows[j:j + N], tau_a, out=F)
-        ro.bind(Q[k], U[k], F, Q[k + 1:k + N + 1], V[k + 1:k + N + 1], U[k + 1:k + N + 1], CH)
-        ro()
-        r, viol = CH[:, 0], CH[:, 1]
+            np.add(dist_rows[j:j + m], tau_a, out=F[:m])
+        if m == N:
+            ro.bind(Q[k], U[k], F, Q[k + 1:k + N + 1], V[k + 1:k + N + 1], U[k + 1:k + N + 1], CH)
+            ro()
+        else:
+            ro.bind(Q[k], U[k], F, QS, VS, US, CH)
+            ro()
+            Q[k + 1:k + m + 1], V[k + 1:k + m + 1], U[k + 1:k + m + 1] = QS[:m], VS[:m], US[:m]
+        r, viol = CH[:m, 0], CH[:m, 1]
         bad = (r != r) | (r > residual_tol)
         if has_limits:
             bad |= viol > 0.0
-        RES[k:k + N] = np.concatenate(([RES[k]], r[:-1]))
+        RES[k + 1:k + m] = r[:-1]
         if bad.any():  # the first failing step: the log ends there, its rows as the loop leaves them
             i = int(np.argmax(bad))
             kk = k + 1 + i
@@ -201,10 +210,10 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
                 DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
             RES[kk] = r[i]
             return kk, diverged(t, f"loop-closure residual {r[i]:.3g} m exceeds {residual_tol:g} m")
-        RES[k + N] = r[-1]
-        k += N
+        RES[k + m] = r[-1]
+        k += m
         if bar is not None:
-            bar.update(N)
+            bar.update(m)
     return k, None
 
 
@@ -427,11 +436,14 @@ def simulate(
     ivi = robot.idx_vi
     need_qa = controller is not None or disturbance is not None or reference is not None
     viol = 0.0
+    passive = (fast is not None and controller is None and reference is None and actuation is None
+               and n > ROLLOUT_CHUNK)
     if fast is not None:
         fast.cd.set_spring(None if spring is None else spring.k, None if spring is None else spring.rest)
         fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
-        stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
-        FS, checks = stepper.F, stepper.checks
+        if not passive:  # (a passive run makes it after its chunks)
+            stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
+            FS, checks = stepper.F, stepper.checks
     fs_tau = None  # the efforts last written into FS
     dist_rows = None  # stage disturbances of the current DIST_CHUNK block (compiled path)
     lie_blocks = lie_group_blocks(m)
@@ -447,8 +459,6 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=n, desc=label or robot.name, unit="step", leave=False, mininterval=0.5)
-    passive = (fast is not None and controller is None and reference is None and actuation is None
-               and n >= ROLLOUT_CHUNK)
     times = T.tolist()  # (Python floats: cheaper arithmetic in the loop, the same values)
     # a reference sampled on the grid beforehand (``on_grid``: the objects its calls would give), logged at once
     refs = getattr(reference, "on_grid", None)
