@@ -141,11 +141,12 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     whole chunks of ``ROLLOUT_CHUNK`` steps, one C call each, written straight into the log rows.
 
     ``tau_a`` is the run's held effort (zero: no controller). A last, partial chunk computes a whole
-    chunk into scratch rows and keeps the steps it needs (the steps past them are discarded unchecked). The same checks as the step-by-step loop,
-    in its order, on the chunk's results: the initial state
-    (finite, in range, loop residual), then per step NaN, limits and residual (the first failing step
-    ends the log there with the loop's message). Returns (k, failure): k the last logged step (the
-    loop goes on from it), failure None or the message."""
+    chunk into scratch rows and keeps the steps it needs (the steps past them are discarded
+    unchecked). The same checks as the step-by-step loop, in its order, on the chunk's results: the
+    initial state (finite, in range, loop residual), then per step NaN, limits and residual (the
+    first failing step ends the log there with the loop's message). Returns (k, failure): k the last
+    logged step (the loop goes on from it; the last step is always left to it), failure None or the
+    message."""
     n = len(T) - 1
     iq = robot.idx_qa
     Q[0], V[0] = q, v
@@ -178,7 +179,7 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     F[...] = tau_a
     dist_rows = None
     k = 0
-    QS, VS, US = np.empty((N, robot.nq)), np.empty((N, robot.nv)), np.empty((N, robot.ni))  # (a last, partial chunk)
+    QS, VS, US = np.empty((N, robot.nq)), np.empty((N, robot.nv)), np.empty((N, robot.ni))  # (a partial chunk)
     while k + 1 < n:  # (the last step, k + 1 = n, is left to the loop: its residual is checked exactly)
         m = min(N, n - 1 - k)  # steps of this chunk kept (a partial chunk computes N and keeps m)
         if disturbance is not None:
