@@ -57,7 +57,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "7"
+CODE_VERSION = "8"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -147,6 +147,7 @@ def model_key(robot, final_newton: int) -> str:
     h.update(f"{' '.join(CFLAGS)}|{_cpu()}".encode())
     h.update(np.asarray(m.gravity.linear, float).tobytes())
     h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
+    h.update(np.packbits(_params_of(m) == 0.0).tobytes())  # the structural zeros (constants in the code)
     for j in range(1, m.njoints):
         kind, ax = joint_kind(m.joints[j])
         jm = m.joints[j]
@@ -536,9 +537,15 @@ def build_functions(robot, final_newton: int = 1):
             cols.append(ca.vertcat(cross(w, f), cross(w, n) + cross(l, f)))
         return ca.horzcat(*cols)
 
-    p = ca.SX.sym("p", T.n_params)
-    # bodies without mass and inertia in the model (a universal joint's cross) stay so under any
-    # scaling of the inertias: they are left out of the sums (part of the cache key)
+    psym = ca.SX.sym("p", T.n_params)
+    # inertia parameters that are zero in the model (a centre of mass on the joint axis, products of
+    # inertia of a body modelled in its principal axes) stay zero under any scaling of the inertias:
+    # they enter the code as constants, so the products they would multiply vanish (the zero pattern
+    # is part of the cache key); bodies without mass and inertia (a universal joint's cross) are left
+    # out of the sums
+    p = ca.SX(psym)
+    for i in np.flatnonzero(_params_of(m) == 0.0):
+        p[int(i)] = 0.0
     bodies = [j for j in range(1, T.nj) if not _massless(m, j)]
 
     # ---------------------------------------------------------------- reduced terms
@@ -634,7 +641,7 @@ def build_functions(robot, final_newton: int = 1):
     # numpy reads as one (rows, ni) array, each term a basic slice of it (no reshape, no copy)
     last = ca.horzcat(sing, ca.SX.zeros(1, ni - 1))
     blocks = ca.vertcat(Mr, Cr, Gr.T, S, Sd, Jt, Jtd, Mi, last)
-    f_terms = ca.Function("terms", [q, v, p], [ca.densify(blocks).T], ["q", "v", "p"], ["terms"], {"cse": True})
+    f_terms = ca.Function("terms", [q, v, psym], [ca.densify(blocks).T], ["q", "v", "p"], ["terms"], {"cse": True})
 
     # ---------------------------------------------------------------- RK4 step
     qs = ca.SX.sym("q", nq)
@@ -693,7 +700,7 @@ def build_functions(robot, final_newton: int = 1):
     udot = ca.solve(Mr, rhs)
     opts = {"cse": True}
     # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
-    f_dyn = ca.Function("dyn", [qs, us, fs, p], [udot, ca.densify(vs), ca.densify(acc0), ca.densify(Sx)], opts)
+    f_dyn = ca.Function("dyn", [qs, us, fs, psym], [udot, ca.densify(vs), ca.densify(acc0), ca.densify(Sx)], opts)
 
     qn = ca.SX.sym("q", nq)
     qa_t = ca.SX.sym("qi", ni)
