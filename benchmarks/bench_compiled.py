@@ -23,8 +23,7 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
   seconds (``compiled.batch_stepper``: the generated rollout plant by plant, 64 steps per C call,
   one library, per-plant inertias, one thread), against
-  ``mujoco.rollout`` of 64 copies; throughput in simulated seconds per wall second.
-
+  ``mujoco.rollout`` of 64 copies, alternated over rounds; throughput in simulated seconds per wall second;
 * ``paired``: the compiled passive ``simulate`` against a Python loop of ``mj_step`` (Euler), and the
   generated rollout against ``mujoco.rollout`` of one copy, alternated over ``--rounds`` rounds of 500
   steps (each side's best round, and the range and median of the per-round ratios: the ratio
