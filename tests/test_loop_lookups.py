@@ -58,8 +58,7 @@ def test_grid_lookup_run_equals_the_step_by_step_run(setup, backend):
     robot, ref = setup
     if backend == "compiled":
         robot = pp.load_robot("p2us").set_backend("compiled")
-        if robot.backend != "compiled":
-            pytest.skip("no compiled backend here")
+        assert robot.backend == "compiled", "the compiled backend did not build (is gcc installed?)"
     a = _run(robot, ref, backend)
     b = _run(robot, lambda t: ref(t), backend)  # a plain callable: no on_grid
     assert a.meta["backend"] == backend

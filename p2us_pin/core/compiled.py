@@ -416,7 +416,6 @@ class BatchStep:
             self._buf.set_res(i, memoryview(a))
         self._f = f
         self._cd = cd.fork()  # own argument buffers for the chunked rollouts (inertias set per plant)
-        self._rollout = None
         self.max_residual = np.zeros(self.n)
         self.max_violation = np.full(self.n, -np.inf)
         self.idx_vi = np.asarray(idx_vi)
@@ -446,8 +445,7 @@ class BatchStep:
         if chunks:
             cd = self._cd
             cd._sh[0] = h
-            ro = self._rollout or cd.rollout()
-            self._rollout = ro
+            ro = cd.rollout()
             F = np.empty((ROLLOUT_STEPS, 3, cd.na))
             Q, V, U, CH = np.empty((ROLLOUT_STEPS, cd.nq)), np.empty((ROLLOUT_STEPS, cd.nv)), \
                 np.empty((ROLLOUT_STEPS, cd.ni)), np.empty((ROLLOUT_STEPS, 2))

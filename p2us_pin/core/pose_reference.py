@@ -37,6 +37,7 @@ from . import registry
 from .errors import ConfigError
 from .joint_reference import check_actuated_range
 from .references import PlanResult, ReferenceBase, waypoint_times
+from .trajectory import grid_indices
 from .simulate import Reference
 from .trajectory import TaskTrajectory
 
@@ -307,11 +308,8 @@ class PoseActuatedReference:
         if self._grid is None:
             return None
         dt, n, refs = self._grid
-        t = np.asarray(times, float)
-        k = np.rint(t / dt).astype(np.int64)
-        if not (len(k) and k.min() >= 0 and k.max() <= n and np.all(np.abs(k * dt - t) < 1e-9)):
-            return None
-        return [refs[i] for i in k.tolist()]
+        k = grid_indices(times, dt, n)
+        return None if k is None else [refs[i] for i in k.tolist()]
 
     def orientation_error(self, log) -> np.ndarray:
         """Geodesic angle |log(R_ref(t)^T R(q(t)))| [rad] of the task frame at every log sample."""

@@ -34,6 +34,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .budget import check_values
+from .compiled import ROLLOUT_STEPS as ROLLOUT_CHUNK  # steps of one compiled rollout call (passive runs)
 from .errors import SimulationDiverged
 from .robot import Robot
 
@@ -131,8 +132,20 @@ STAGE_TIMES = np.array([[0.0], [0.5], [1.0]])
 DIST_CHUNK = 256
 
 
-#: steps of one compiled rollout call (passive runs): the generated function's chunk
-from .compiled import ROLLOUT_STEPS as ROLLOUT_CHUNK  # noqa: E402
+def _diverged(t: float, why: str) -> str:
+    """The one-line message of a run stopped at time t."""
+    return f"simulation diverged at t = {t:.4f} s: {why}"
+
+
+def _out_of_range(robot: Robot, t: float, qa: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> str:
+    """The message of the actuated joint furthest outside [lo, hi] at time t."""
+    j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
+    return _diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
+                        f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+
+
+def _residual_too_large(t: float, res: float, tol: float) -> str:
+    return _diverged(t, f"loop-closure residual {res:.3g} m exceeds {tol:g} m")
 
 
 def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturbance, has_limits, lo, hi,
@@ -153,21 +166,13 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     qa = q[iq]
     t0 = float(T[0])
 
-    def diverged(t, why):
-        return f"simulation diverged at t = {t:.4f} s: {why}"
-
-    def out_of_range(t, qa):
-        j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
-        return diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
-                           f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
-
     if not np.isfinite(q.sum() + v.sum()):
-        return 0, diverged(t0, "NaN in the state")
+        return 0, _diverged(t0, "NaN in the state")
     if has_limits and ((qa < lo).any() or (qa > hi).any()):
-        return 0, out_of_range(t0, qa)
+        return 0, _out_of_range(robot, t0, qa, lo, hi)
     RES[0] = res0
     if res0 > residual_tol:
-        return 0, diverged(t0, f"loop-closure residual {res0:.3g} m exceeds {residual_tol:g} m")
+        return 0, _residual_too_large(t0, res0, residual_tol)
     ro = fast.cd.rollout()
     N = ro.steps
     h = float(T[1] - T[0])
@@ -206,11 +211,12 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
             t = float(T[kk])
             if r[i] != r[i] or (has_limits and viol[i] > 0.0):
                 RES[kk] = 0.0
-                return kk, (diverged(t, "NaN in the state") if r[i] != r[i] else out_of_range(t, Q[kk][iq]))
+                return kk, (_diverged(t, "NaN in the state") if r[i] != r[i] else
+                            _out_of_range(robot, t, Q[kk][iq], lo, hi))
             if disturbance is not None and kk % DIST_CHUNK == 0:  # (the loop logs the next block there)
                 DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
             RES[kk] = r[i]
-            return kk, diverged(t, f"loop-closure residual {r[i]:.3g} m exceeds {residual_tol:g} m")
+            return kk, _residual_too_large(t, r[i], residual_tol)
         RES[k + m] = r[-1]
         k += m
         if bar is not None:
@@ -452,9 +458,6 @@ def simulate(
     def chart_rate(q0, xi, vel):
         return chart_velocity(m, lie_blocks, q0, xi, vel)
 
-    def diverged(t, why):
-        return f"simulation diverged at t = {t:.4f} s: {why}"
-
     bar = None
     if progress:
         from tqdm import tqdm
@@ -501,14 +504,11 @@ def simulate(
                 # the compiled step wrote Q[k], V[k] and checked them: finite (res) and in range (viol)
                 qa, va = (q[iq], v[ia]) if need_qa else (None, None)
                 if not res == res:
-                    failure = diverged(t, "NaN in the state")
+                    failure = _diverged(t, "NaN in the state")
                     unlogged = True
                     break
                 if has_limits and viol > 0.0:
-                    qa = q[iq]
-                    j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
-                    failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
-                                          f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                    failure = _out_of_range(robot, t, q[iq], lo, hi)
                     unlogged = True
                     break
             else:
@@ -518,13 +518,11 @@ def simulate(
             if fast is not None and k:
                 pass
             elif not isfinite(fsum(q) + fsum(v)):
-                failure = diverged(t, "NaN in the state")
+                failure = _diverged(t, "NaN in the state")
                 unlogged = True
                 break
             elif has_limits and ((qa < lo).any() or (qa > hi).any()):
-                j = int(np.argmax(np.maximum(lo - qa, qa - hi)))
-                failure = diverged(t, f"actuated joint '{robot.actuated_joints[j]}' left its range "
-                                      f"[{robot.qa_lower[j]:g}, {robot.qa_upper[j]:g}] (q = {qa[j]:.4g})")
+                failure = _out_of_range(robot, t, qa, lo, hi)
                 unlogged = True
                 break
             # ---- control (zero-order hold)
@@ -550,14 +548,14 @@ def simulate(
                     if tau_a.shape != na_shape:
                         tau_a = tau_a.reshape(robot.na)
                     if not isfinite(fsum(tau_a)):
-                        failure = diverged(t, "the controller returned a non-finite effort")
+                        failure = _diverged(t, "the controller returned a non-finite effort")
                         break
                 else:
                     command = np.asarray(controller(t, state, terms, ref), float)
                     if command.ndim != 1:
                         command = command.reshape(-1)
                     if not isfinite(fsum(command)):
-                        failure = diverged(t, "the controller returned a non-finite command")
+                        failure = _diverged(t, "the controller returned a non-finite command")
                         break
             if actuation is not None:
                 XA[k], UC[k] = xa, command
@@ -579,13 +577,13 @@ def simulate(
             if k == n:
                 RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
                 if RES[k] > residual_tol:
-                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+                    failure = _residual_too_large(t, RES[k], residual_tol)
                 break
             # ---- integrate one step
             if fast is not None:
                 RES[k] = res
                 if res > residual_tol:
-                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+                    failure = _residual_too_large(t, RES[k], residual_tol)
                     break
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
                 if disturbance is not None:
@@ -601,7 +599,7 @@ def simulate(
             elif integrator == "rk4":
                 RES[k] = res
                 if res > residual_tol:
-                    failure = diverged(t, f"loop-closure residual {RES[k]:.3g} m exceeds {residual_tol:g} m")
+                    failure = _residual_too_large(t, RES[k], residual_tol)
                     break
                 a1 = accel(t, q, v, d1)
                 r1 = actuation.rate(t, q, v, xa, command) if cont else None
@@ -630,7 +628,7 @@ def simulate(
             else:
                 RES[k] = res
                 if res > residual_tol:
-                    failure = diverged(t, f"loop-closure residual {res:.3g} m exceeds {residual_tol:g} m")
+                    failure = _residual_too_large(t, res, residual_tol)
                     break
                 a = accel(t, q, v, d1)
                 if cont:

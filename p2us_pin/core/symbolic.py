@@ -110,7 +110,9 @@ class TreeSX:
         for j in range(1, m.njoints):
             kind, axis = joint_kind(m.joints[j])
             if kind not in SUPPORTED:
-                raise NotImplementedError(f"joint '{m.names[j]}' ({kind}) is not supported by the compiled backend")
+                # (compiled_for checks unsupported_reason first and falls back to the interpreted path)
+                raise ValueError(f"joint '{m.names[j]}' ({kind}) is not supported by the compiled backend: "
+                                 "use the interpreted backend")
             self.kinds.append((kind, axis))
         self.kinds.insert(0, (None, None))
         self.gravity = np.asarray(m.gravity.linear, float)
@@ -130,11 +132,7 @@ class TreeSX:
         """Per body (mass, world com, world rotational inertia about the com)."""
         out = [None]
         for j in range(1, self.nj):
-            k = 10 * (j - 1)
-            mass = p[k]
-            c = p[k + 1: k + 4]
-            Ixx, Ixy, Iyy, Ixz, Iyz, Izz = (p[k + 4 + i] for i in range(6))
-            Ic = ca.vertcat(ca.horzcat(Ixx, Ixy, Ixz), ca.horzcat(Ixy, Iyy, Iyz), ca.horzcat(Ixz, Iyz, Izz))
+            mass, c, Ic = self.body_inertia(p, j)
             Rj = R[j]
             out.append((mass, ca.mtimes(Rj, c) + t[j], ca.mtimes(ca.mtimes(Rj, Ic), Rj.T)))
         return out

@@ -107,6 +107,15 @@ def actuated_kinematics(robot, X, Xd, Xdd, h: float = 1e-6):
     return qa, va, aa
 
 
+def grid_indices(times, dt: float, n: int) -> np.ndarray | None:
+    """Indices k of ``times`` on the grid k dt, k = 0..n (within 1e-9 s), or None if any time is off it."""
+    t = np.asarray(times, float)
+    k = np.rint(t / dt).astype(np.int64)
+    if not (len(k) and k.min() >= 0 and k.max() <= n and np.all(np.abs(k * dt - t) < 1e-9)):
+        return None
+    return k
+
+
 class ActuatedReference:
     """Callable t -> :class:`p2us_pin.Reference` of a :class:`TaskTrajectory` on ``robot`` (nominal).
 
@@ -150,9 +159,8 @@ class ActuatedReference:
         if self._grid is None:
             return None
         dt, n, X, Xd, Xdd, qa, va, aa = self._grid
-        t = np.asarray(times, float)
-        k = np.rint(t / dt).astype(np.int64)
-        if not (len(k) and k.min() >= 0 and k.max() <= n and np.all(np.abs(k * dt - t) < 1e-9)):
+        k = grid_indices(times, dt, n)
+        if k is None:
             return None
         return [Reference(*r) for r in zip(qa[k], va[k], aa[k], X[k], Xd[k], Xdd[k])]
 
