@@ -57,7 +57,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "8"
+CODE_VERSION = "9"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -535,6 +535,52 @@ def build_functions(robot, final_newton: int = 1):
             cols.append(ca.vertcat(cross(w, f), cross(w, n) + cross(l, f)))
         return ca.horzcat(*cols)
 
+    def joint_space(q_, R, t, Jc, bias=None):
+        """(M, tau): the joint-space mass matrix ``M = sum_i J_i^T Y_i J_i`` as {(a, b): M_ab, a <= b}
+        (structurally sparse: pairs of joints supporting a common body) and, with ``bias(j, cw, R_j^T,
+        I_b, m) -> (F, n_b)`` (the Newton-Euler force of body j at its com cw, world, and moment,
+        body frame), ``tau = sum_i J_i^T f_i`` (nv x 1). Per body about its centre of mass (Kane's
+        form) in its supporting joints' columns only: ``M_ab += m Vc_a . Vc_b + Wb_a . I_b Wb_b``,
+        ``tau_a += Vc_a . F + Wb_a . n_b`` (Vc: com velocity, Wb: body-frame angular velocity per unit
+        joint velocity, :meth:`TreeSX.com_columns`)."""
+        Wloc = T.body_axes(q_)
+        Mf = {}
+        tau = ca.SX(nv, 1)
+        for j in bodies:
+            mass, c_loc, Ib = T.body_inertia(p, j)
+            cw = ca.mtimes(R[j], c_loc) + t[j]
+            cols = T.com_columns(R, t, Jc, Wloc, j, cw, c_loc)
+            IW = [None if W is None else ca.mtimes(Ib, W) for (_, _, W, _) in cols]
+            for x, (ia, Va, Wa, Ba) in enumerate(cols):
+                for y in range(x, len(cols)):
+                    ib, Vb, Wb, Bb = cols[y]
+                    e = mass * (ca.dot(Ba, Bb) if Ba is not None and Bb is not None else ca.dot(Va, Vb))
+                    if Wa is not None and Wb is not None:
+                        e = e + ca.dot(Wa, IW[y])
+                    key = (min(ia, ib), max(ia, ib))
+                    Mf[key] = Mf[key] + e if key in Mf else e
+            if bias is not None:
+                F, nb = bias(j, cw, R[j].T, Ib, mass)
+                for ia, Va, Wa, _ in cols:
+                    tau[ia] += ca.dot(Va, F) + (0 if Wa is None or nb is None else ca.dot(Wa, nb))
+        return Mf, tau
+
+    def project_sym(Mf, S):
+        """S^T M S (upper triangle computed, mirrored) for M given as {(a, b): M_ab, a <= b}."""
+        Ms = ca.SX(nv, nv)
+        for (a, b), e in Mf.items():
+            Ms[a, b] = e
+            Ms[b, a] = e
+        MS = ca.mtimes(Ms, S)
+        n = S.shape[1]
+        out = ca.SX(n, n)
+        for a in range(n):
+            for b in range(a, n):
+                e = ca.mtimes(S[:, a].T, MS[:, b])
+                out[a, b] = e
+                out[b, a] = e
+        return out
+
     psym = ca.SX.sym("p", T.n_params)
     # inertia parameters that are zero in the model (a centre of mass on the joint axis, products of
     # inertia of a body modelled in its principal axes) stay zero under any scaling of the inertias:
@@ -571,28 +617,37 @@ def build_functions(robot, final_newton: int = 1):
     S, _, fac = null_space(Jcon)
     Sd = ca.SX(nv, ni)
     Sd[vd, :] = -fac.solve(ca.mtimes(dJcon, S))
-    JS = T.propagate(Jc, S)
-    JSd = T.propagate(Jc, Sd)
-    dJS = T.propagate(dJcols, S)
-    Mr = ca.SX.zeros(ni, ni)
-    Cr = ca.SX.zeros(ni, ni)
-    Gr = ca.SX.zeros(ni, 1)
+    # joint space, then projected: M_r = S^T M S, G_r = S^T g, C_r = S^T (M Sdot + C S) with Pinocchio's
+    # Coriolis matrix (computeCoriolisMatrix) C = sum_i J_i^T (Y_i dJ_i + B_i J_i), B_i J = 1/2 (ov x* (Y J)
+    # - Y (ov x J)) + F(h / 2) J, F(f) = [[0, -[f]x], [-[f]x, -[n]x]], h = Y ov; each body in its
+    # supporting joints' columns only (J_i: 6 x nv_i)
+    grav = ca.SX(-T.gravity.reshape(3, 1))
+    Mf, tau_g = joint_space(q, R, t, Jc, lambda j, cw, Rt, Ib, mass: (mass * grav, None))
+    Ms = ca.SX(nv, nv)
+    for (a, b), e in Mf.items():
+        Ms[a, b] = e
+        Ms[b, a] = e
+    Mr = project_sym(Mf, S)
+    Gr = ca.mtimes(S.T, tau_g)
+    Cf = ca.SX(nv, nv)
     for j in bodies:
         Y = Yw[j]
-        YJS = T.inertia_apply(Y, JS[j])
-        Mr += ca.mtimes(JS[j].T, YJS)
-        Gr += ca.mtimes(JS[j].T, T.inertia_apply(Y, ca.SX(a0)))
+        idx = [m.joints[k].idx_v + c for k in T.supports(j) for c in range(m.joints[k].nv)]
+        Jj = ca.horzcat(*[Jc[k] for k in T.supports(j)])
+        dJj = ca.horzcat(*[dJcols[k] for k in T.supports(j)])
+        YJ = T.inertia_apply(Y, Jj)
         hj = T.inertia_apply(Y, ov[j])
-        # S^T M Sdot + S^T C S per body, C = sum J^T (Y dJ + B J) (Pinocchio's computeCoriolisMatrix),
-        # B J = 1/2 (ov x* (Y J) - Y (ov x J)) + F(h / 2) J, F(f) = [[0, -[f]x], [-[f]x, -[n]x]]:
-        # JS^T [Y (JSd + dJS - 1/2 ov x JS) + 1/2 ov x* (Y JS) + F(h / 2) JS]
-        X = JSd[j] + dJS[j] - 0.5 * motion_cross(ov[j], JS[j])
+        X = dJj - 0.5 * motion_cross(ov[j], Jj)
         fl, fa = 0.5 * hj[:3], 0.5 * hj[3:]
         cols = []
-        for c in range(ni):
-            l_, w_ = JS[j][:3, c], JS[j][3:, c]
+        for c in range(Jj.shape[1]):
+            l_, w_ = Jj[:3, c], Jj[3:, c]
             cols.append(ca.vertcat(-cross(fl, w_), -cross(fl, l_) - cross(fa, w_)))
-        Cr += ca.mtimes(JS[j].T, T.inertia_apply(Y, X) + 0.5 * force_cross(ov[j], YJS) + ca.horzcat(*cols))
+        blk = ca.mtimes(Jj.T, T.inertia_apply(Y, X) + 0.5 * force_cross(ov[j], YJ) + ca.horzcat(*cols))
+        for x, a in enumerate(idx):
+            for y, b in enumerate(idx):
+                Cf[a, b] += blk[x, y]
+    Cr = ca.mtimes(S.T, ca.mtimes(Ms, Sd) + ca.mtimes(Cf, S))
     # task frame (LOCAL_WORLD_ALIGNED) Jacobian and its time variation
     tj, tl = robot.task_joint, robot.task_placement.translation
     pf = T.point(R, t, tj, tl)
@@ -632,7 +687,10 @@ def build_functions(robot, final_newton: int = 1):
         Jt = ca.vertcat(Jlin, ca.mtimes(Ei, Jw))
         Jtd = ca.vertcat(dJlin, ca.mtimes(Ei, Jwd - ca.mtimes(ca.mtimes(Ed, Ei), Jw)))
     # singularity measure: max(|S|_max, Frobenius condition number of M_r) (NaN if anything is)
-    Mi = ca.inv(Mr)
+    Mi = spd_solve(Mr, ca.SX.eye(ni))
+    for a in range(ni):  # exactly symmetric: the upper triangle mirrored
+        for b in range(a + 1, ni):
+            Mi[b, a] = Mi[a, b]
     sing = ca.fmax(ca.mmax(ca.fabs(S)), ca.norm_fro(Mr) * ca.norm_fro(Mi)) + 0.0 * ca.sum1(ca.vec(Cr))
     # one output: every term has ni columns, so they are stacked as row blocks (M, C, G^T, S, Sdot, J,
     # Jdot, M^-1, [singular, 0...]) and transposed: CasADi's column-major X^T is the row-major X that
@@ -661,41 +719,25 @@ def build_functions(robot, final_newton: int = 1):
                        for (e1, e2), (p1, p2) in zip(ends, pts)])
     acc0 = ca.SX(nv, 1)
     acc0[vd] = -fac.solve(gam)
-    JS = T.propagate(Jc, Sx)
     A0 = T.propagate(Jc, acc0)
     rhs = ca.SX(ni, 1)
     for k in range(na):
         rhs += Sx[va[k], :].T * fs[k]
-    # per body, about its centre of mass (Kane's form, fewer operations than the spatial inertia at
-    # the world origin): with Vc = JS_lin + JS_ang x c (3 x ni, c the world com) and Wb = R^T JS_ang
-    # (body-frame angular Jacobian), M_r = sum m Vc^T Vc + Wb^T I_b Wb (upper triangle, mirrored) and
-    # S^T (M a + h) = sum Vc^T m a_c + Wb^T (I_b al_b + w_b x I_b w_b), a_c the classical acceleration
-    # of the com (gravity as the base acceleration -g), al_b and w_b body-frame angular acceleration
-    # and velocity
-    mr = {(a, b): 0 for a in range(ni) for b in range(a, ni)}
-    for j in bodies:
-        mass, c_loc, Ib = T.body_inertia(p, j)
-        Rt = R[j].T
-        cw = ca.mtimes(R[j], c_loc) + t[j]
-        L, W = JS[j][:3, :], JS[j][3:, :]
-        Vc = ca.horzcat(*[L[:, c] + cross(W[:, c], cw) for c in range(ni)])
-        Wb = ca.mtimes(Rt, W)
-        IW = ca.mtimes(Ib, Wb)
-        for a in range(ni):
-            for b in range(a, ni):
-                mr[a, b] = mr[a, b] + mass * ca.dot(Vc[:, a], Vc[:, b]) + ca.dot(Wb[:, a], IW[:, b])
+
+    def bias(j, cw, Rt, Ib, mass):
+        """Newton-Euler force of body j about its com at the zero-u' acceleration: (m a_c, I_b al_b +
+        w_b x I_b w_b), a_c the classical com acceleration (gravity as the base acceleration -g)."""
         w, lv = ov[j][3:], ov[j][:3]
         oa = ob[j] + A0[j] + ca.SX(a0)
         vc = lv + cross(w, cw)
         ac = oa[:3] + cross(oa[3:], cw) + cross(w, vc)
         wb = ca.mtimes(Rt, w)
-        nb = ca.mtimes(Ib, ca.mtimes(Rt, oa[3:])) + cross(wb, ca.mtimes(Ib, wb))
-        rhs -= ca.mtimes(Vc.T, mass * ac) + ca.mtimes(Wb.T, nb)
-    Mr = ca.SX(ni, ni)
-    for (a, b), e in mr.items():
-        Mr[a, b] = e
-        Mr[b, a] = e
-    udot = ca.solve(Mr, rhs)
+        return mass * ac, ca.mtimes(Ib, ca.mtimes(Rt, oa[3:])) + cross(wb, ca.mtimes(Ib, wb))
+
+    Mf, tau = joint_space(qs, R, t, Jc, bias)
+    Mr = project_sym(Mf, Sx)
+    rhs -= ca.mtimes(Sx.T, tau)
+    udot = spd_solve(Mr, rhs)
     opts = {"cse": True}
     # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
     f_dyn = ca.Function("dyn", [qs, us, fs, psym], [udot, ca.densify(vs), ca.densify(acc0), ca.densify(Sx)], opts)
@@ -770,6 +812,44 @@ def build_functions(robot, final_newton: int = 1):
                          ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"],
                          ["q_next", "v_next", "u_next", "checks"])
     return f_terms, f_step
+
+
+def spd_solve(A, B):
+    """A^-1 B for a symmetric positive definite SX matrix A (n x n) by its LDL^T factorisation
+    (about n^3 / 6 multiplications, a third of a QR's; no square roots)."""
+    import casadi as ca
+
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    LD = [[None] * n for _ in range(n)]  # L_ik d_k
+    dinv = [None] * n
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d = d - LD[j][k] * L[j][k]
+        dinv[j] = 1.0 / d
+        for i in range(j + 1, n):
+            e = A[i, j]
+            for k in range(j):
+                e = e - LD[i][k] * L[j][k]
+            LD[i][j] = e
+            L[i][j] = e * dinv[j]
+    X = []
+    for c in range(B.shape[1]):
+        y = [None] * n
+        for i in range(n):
+            e = B[i, c]
+            for k in range(i):
+                e = e - L[i][k] * y[k]
+            y[i] = e
+        x = [None] * n
+        for i in reversed(range(n)):
+            e = y[i] * dinv[i]
+            for k in range(i + 1, n):
+                e = e - L[k][i] * x[k]
+            x[i] = e
+        X.append(ca.vertcat(*x))
+    return ca.horzcat(*X)
 
 
 def rollout_function(f_step, steps: int):

@@ -254,3 +254,65 @@ class TreeSX:
             jm = self.model.joints[j]
             out[j] = out[self.model.parents[j]] + ca.mtimes(cols[j], X[jm.idx_v: jm.idx_v + jm.nv, :])
         return out
+
+    # ------------------------------------------------------------------ joint space, about the com
+    def body_axes(self, q):
+        """Per body j: {joint k supporting j: its angular motion columns in body j's frame (3 x nv_k)}.
+
+        From the local rotations down the chain, ``W_jk = X_j^T W_pk`` (``X_j``: rotation of body j in
+        its parent's frame), and a joint's own columns constant: a revolute axis is fixed in its body
+        (``R_j^T R_j a = a``), a free flyer's angular velocity is in its body frame (identity columns);
+        prismatic joints and the free flyer's translations have none."""
+        m = self.model
+        out = [dict() for _ in range(self.nj)]
+        for j in range(1, self.nj):
+            kind, axis = self.kinds[j]
+            jm = m.joints[j]
+            Rp = np.asarray(m.jointPlacements[j].rotation, float)
+            if kind == "revolute":
+                c, s = ca.cos(q[jm.idx_q]), ca.sin(q[jm.idx_q])
+                a = axis
+                K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+                X = ca.mtimes(ca.SX(Rp), ca.SX.eye(3) + s * ca.SX(K) + (1 - c) * ca.SX(K @ K))
+            elif kind == "prismatic":
+                X = ca.SX(Rp)
+            else:
+                iq = jm.idx_q
+                X = ca.mtimes(ca.SX(Rp), quat_to_rot(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]))
+            ident = np.allclose(Rp, np.eye(3)) and kind == "prismatic"
+            for k, W in out[m.parents[j]].items():
+                out[j][k] = W if ident else ca.mtimes(X.T, W)
+            if kind == "revolute":
+                out[j][j] = ca.SX(axis.reshape(3, 1))
+            elif kind == "free":
+                out[j][j] = ca.SX.eye(3)
+        return out
+
+    def com_columns(self, R, t, Jc, Wloc, j, cw, c_loc):
+        """Columns of body j's motion in the joint velocities (its supporting joints only): a list of
+        (v index, Vc, Wb, Vb) with Vc (3 x 1) the world velocity of the centre of mass ``cw`` per unit
+        joint velocity, Wb (3 x 1 or None) the body-frame angular velocity, and Vb the body-frame com
+        velocity for the body's own free-flyer columns (else None); ``c_loc``: the com in the body frame."""
+        m = self.model
+        cols = []
+        for k in self.supports(j):
+            kind, _ = self.kinds[k]
+            iv = m.joints[k].idx_v
+            if kind == "revolute":
+                w = Jc[k][3:, 0]
+                cols.append((iv, cross(w, cw - t[k]), Wloc[j][k], None))
+            elif kind == "prismatic":
+                cols.append((iv, Jc[k][:3, 0], None, None))
+            else:
+                own = k == j
+                for c in range(3):
+                    e = np.zeros((3, 1))
+                    e[c] = 1.0
+                    cols.append((iv + c, R[k][:, c], None, ca.SX(e) if own else None))
+                d = cw - t[k]
+                for c in range(3):
+                    e = np.zeros(3)
+                    e[c] = 1.0
+                    Vb = cross(ca.SX(e), c_loc) if own else None
+                    cols.append((iv + 3 + c, cross(R[k][:, c], d), Wloc[j][k][:, c], Vb))
+        return cols
