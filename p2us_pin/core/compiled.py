@@ -57,7 +57,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "9"
+CODE_VERSION = "10"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -535,7 +535,7 @@ def build_functions(robot, final_newton: int = 1):
             cols.append(ca.vertcat(cross(w, f), cross(w, n) + cross(l, f)))
         return ca.horzcat(*cols)
 
-    def joint_space(q_, R, t, Jc, bias=None):
+    def joint_space(q_, R, t, Jc, bias=None, v_=None):
         """(M, tau): the joint-space mass matrix ``M = sum_i J_i^T Y_i J_i`` as {(a, b): M_ab, a <= b}
         (structurally sparse: pairs of joints supporting a common body) and, with ``bias(j, cw, R_j^T,
         I_b, m) -> (F, n_b)`` (the Newton-Euler force of body j at its com cw, world, and moment,
@@ -560,7 +560,13 @@ def build_functions(robot, final_newton: int = 1):
                     key = (min(ia, ib), max(ia, ib))
                     Mf[key] = Mf[key] + e if key in Mf else e
             if bias is not None:
-                F, nb = bias(j, cw, R[j].T, Ib, mass)
+                # body-frame angular velocity from the body-frame columns (v_: the joint velocities)
+                wb = None
+                if v_ is not None:
+                    for ia, _, Wa, _ in cols:
+                        if Wa is not None:
+                            wb = Wa * v_[ia] if wb is None else wb + Wa * v_[ia]
+                F, nb = bias(j, cw, R[j].T, Ib, mass, wb)
                 for ia, Va, Wa, _ in cols:
                     tau[ia] += ca.dot(Va, F) + (0 if Wa is None or nb is None else ca.dot(Wa, nb))
         return Mf, tau
@@ -598,7 +604,10 @@ def build_functions(robot, final_newton: int = 1):
     R, t, Jc = T.kinematics(q)
     Yw = T._world_inertias(p, R, t)
     ov = T.velocities(Jc, v)
-    dJcols = [None] + [motion_cross(ov[j], Jc[j]) for j in range(1, T.nj)]
+    # time derivative of the joints' columns, ov_j x Jc_j; for a 1-DOF joint ov_parent x Jc_j, equal
+    # (ov_j - ov_parent is along Jc_j) and structurally zero at the root
+    dJcols = [None] + [motion_cross(ov[j] if m.joints[j].nv > 1 else ov[m.parents[j]], Jc[j])
+                       for j in range(1, T.nj)]
     r, Jcon, pts = loops(R, t, Jc)
     # dJ_c: per closing point, columns dJlin + dJang x p + Jang x pdot
     dJrows = []
@@ -614,7 +623,7 @@ def build_functions(robot, final_newton: int = 1):
                     blk[:, jm.idx_v + c] += sgn * (d[:3] + cross(d[3:], pp) + cross(col[3:], pdot))
         dJrows.append(blk)
     dJcon = ca.vertcat(*dJrows)
-    S, _, fac = null_space(Jcon)
+    S, _, fac = null_space(Jcon, fac=BlockFactor(Jcon[:, vd]))
     Sd = ca.SX(nv, ni)
     Sd[vd, :] = -fac.solve(ca.mtimes(dJcon, S))
     # joint space, then projected: M_r = S^T M S, G_r = S^T g, C_r = S^T (M Sdot + C S) with Pinocchio's
@@ -622,7 +631,7 @@ def build_functions(robot, final_newton: int = 1):
     # - Y (ov x J)) + F(h / 2) J, F(f) = [[0, -[f]x], [-[f]x, -[n]x]], h = Y ov; each body in its
     # supporting joints' columns only (J_i: 6 x nv_i)
     grav = ca.SX(-T.gravity.reshape(3, 1))
-    Mf, tau_g = joint_space(q, R, t, Jc, lambda j, cw, Rt, Ib, mass: (mass * grav, None))
+    Mf, tau_g = joint_space(q, R, t, Jc, lambda j, cw, Rt, Ib, mass, wb: (mass * grav, None))
     Ms = ca.SX(nv, nv)
     for (a, b), e in Mf.items():
         Ms[a, b] = e
@@ -713,7 +722,8 @@ def build_functions(robot, final_newton: int = 1):
     ob = [ca.SX(6, 1)] + [None] * (T.nj - 1)
     for j in range(1, T.nj):
         jm = m.joints[j]
-        ob[j] = ob[m.parents[j]] + ca.mtimes(motion_cross(ov[j], Jc[j]), vs[jm.idx_v: jm.idx_v + jm.nv])
+        # (ov_j x Jc_j v_j = ov_parent x Jc_j v_j: a motion crossed with itself vanishes)
+        ob[j] = ob[m.parents[j]] + motion_cross(ov[m.parents[j]], ca.mtimes(Jc[j], vs[jm.idx_v: jm.idx_v + jm.nv]))
     # loop drift: classical acceleration of p2 - p1; acc0 = the dependent acceleration that cancels it
     gam = ca.vertcat(*[point_bias(ov, ob, e2.joint, p2) - point_bias(ov, ob, e1.joint, p1)
                        for (e1, e2), (p1, p2) in zip(ends, pts)])
@@ -724,17 +734,17 @@ def build_functions(robot, final_newton: int = 1):
     for k in range(na):
         rhs += Sx[va[k], :].T * fs[k]
 
-    def bias(j, cw, Rt, Ib, mass):
+    def bias(j, cw, Rt, Ib, mass, wb):
         """Newton-Euler force of body j about its com at the zero-u' acceleration: (m a_c, I_b al_b +
         w_b x I_b w_b), a_c the classical com acceleration (gravity as the base acceleration -g)."""
         w, lv = ov[j][3:], ov[j][:3]
         oa = ob[j] + A0[j] + ca.SX(a0)
         vc = lv + cross(w, cw)
         ac = oa[:3] + cross(oa[3:], cw) + cross(w, vc)
-        wb = ca.mtimes(Rt, w)
+        wb = ca.mtimes(Rt, w) if wb is None else wb
         return mass * ac, ca.mtimes(Ib, ca.mtimes(Rt, oa[3:])) + cross(wb, ca.mtimes(Ib, wb))
 
-    Mf, tau = joint_space(qs, R, t, Jc, bias)
+    Mf, tau = joint_space(qs, R, t, Jc, bias, vs)
     Mr = project_sym(Mf, Sx)
     rhs -= ca.mtimes(Sx.T, tau)
     udot = spd_solve(Mr, rhs)
@@ -752,7 +762,7 @@ def build_functions(robot, final_newton: int = 1):
     # predictor (it is O(h^3) from the manifold: S differs from S(q+) by round-off after Newton)
     for it in range(final_newton):
         R, t, Jc = T.kinematics(qq)
-        rr, Jcon, _ = loops(R, t, Jc)
+        rr, Jcon, pts = loops(R, t, Jc)
         fac = BlockFactor(Jcon[:, vd])
         if it == 0:
             Sf, _, _ = null_space(Jcon, fac=fac)
@@ -814,10 +824,41 @@ def build_functions(robot, final_newton: int = 1):
     return f_terms, f_step
 
 
+def qr_inverse(A):
+    """A^-1 of a square SX matrix by its QR factorisation (modified Gram-Schmidt, A = Q R, A^-1 = R^-1 Q^T),
+    with one division per column (the reciprocals of the diagonal of R)."""
+    import casadi as ca
+
+    from .symbolic import recip
+
+    n = A.shape[0]
+    Q = [A[:, j] for j in range(n)]
+    Rm = [[None] * n for _ in range(n)]
+    rinv = [None] * n
+    for j in range(n):
+        v = Q[j]
+        for i in range(j):
+            Rm[i][j] = ca.dot(Q[i], v)
+            v = v - Rm[i][j] * Q[i]
+        rinv[j] = recip(ca.sqrt(ca.dot(v, v)))
+        Q[j] = v * rinv[j]
+    # back substitution R X = Q^T, row by row from the last
+    X = [None] * n
+    Qt = ca.horzcat(*Q).T
+    for i in reversed(range(n)):
+        e = Qt[i, :]
+        for k in range(i + 1, n):
+            e = e - Rm[i][k] * X[k]
+        X[i] = e * rinv[i]
+    return ca.vertcat(*X)
+
+
 def spd_solve(A, B):
     """A^-1 B for a symmetric positive definite SX matrix A (n x n) by its LDL^T factorisation
-    (about n^3 / 6 multiplications, a third of a QR's; no square roots)."""
+    (about n^3 / 6 multiplications, a third of a QR's; no square roots; one division per row)."""
     import casadi as ca
+
+    from .symbolic import recip
 
     n = A.shape[0]
     L = [[None] * n for _ in range(n)]
@@ -827,7 +868,7 @@ def spd_solve(A, B):
         d = A[j, j]
         for k in range(j):
             d = d - LD[j][k] * L[j][k]
-        dinv[j] = 1.0 / d
+        dinv[j] = recip(d)
         for i in range(j + 1, n):
             e = A[i, j]
             for k in range(j):
@@ -879,7 +920,7 @@ class BlockFactor:
     def __init__(self, A):
         import casadi as ca
 
-        from .symbolic import cross
+        from .symbolic import cross, recip
 
         self.A = A
         self.dense = True
@@ -912,8 +953,8 @@ class BlockFactor:
                 if shared:
                     eqs.append(ca.mtimes(nrm.T, P))
                 G = ca.mtimes(D.T, D)
-                det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
-                Gi = ca.vertcat(ca.horzcat(G[1, 1], -G[0, 1]), ca.horzcat(-G[1, 0], G[0, 0])) / det
+                idet = recip(G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0])
+                Gi = ca.vertcat(ca.horzcat(G[1, 1], -G[0, 1]), ca.horzcat(-G[1, 0], G[0, 0])) * idet
                 self.blocks.append((R, K, nrm, ca.mtimes(Gi, D.T), P))
             else:
                 self.blocks.append((R, K, None, ca.inv(A[R, K]), P))
@@ -922,7 +963,7 @@ class BlockFactor:
             Ash = ca.vertcat(*eqs)
             if Ash.shape[0] != len(shared):
                 return
-            self.Ainv = ca.inv(ca.densify(Ash))
+            self.Ainv = qr_inverse(ca.densify(Ash))
         self.dense = False
 
     def solve(self, B):

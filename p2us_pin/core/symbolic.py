@@ -47,6 +47,13 @@ def cross(a, b):
     return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+def recip(y):
+    """1 / y as a value that stays a factor: CasADi rewrites ``x * (1 / y)`` into the division ``x / y``,
+    so the reciprocal is written ``(2 / y) * 0.5`` (the same double: a power-of-two scaling) and each of
+    its uses is a multiplication, one division in all."""
+    return (2.0 / y) * 0.5
+
+
 def skew(a):
     return ca.vertcat(ca.horzcat(0, -a[2], a[1]), ca.horzcat(a[2], 0, -a[0]), ca.horzcat(-a[1], a[0], 0))
 
@@ -213,7 +220,7 @@ class TreeSX:
                 Rl = quat_to_rot(quat[0], quat[1], quat[2], quat[3])
                 _, pe, qe = _exp6(dv[iv: iv + 3], dv[iv + 3: iv + 6])
                 qn = _quat_mul(quat, qe)
-                qn = qn / ca.norm_2(qn)
+                qn = qn * recip(ca.norm_2(qn))
                 out += [q[iq: iq + 3] + ca.mtimes(Rl, pe), qn]
             else:
                 out.append(q[iq] + dv[iv])
