@@ -57,7 +57,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "10"
+CODE_VERSION = "11"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -750,16 +750,56 @@ def build_functions(robot, final_newton: int = 1):
     udot = spd_solve(Mr, rhs)
     opts = {"cse": True}
     # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
-    f_dyn = ca.Function("dyn", [qs, us, fs, psym], [udot, ca.densify(vs), ca.densify(acc0), ca.densify(Sx)], opts)
+    f_dyn = ca.Function("dyn", [qs, us, fs, psym], [udot, ca.densify(acc0), ca.densify(Sx[vd, :])], opts)
 
-    qn = ca.SX.sym("q", nq)
-    qa_t = ca.SX.sym("qi", ni)
-    uf = ca.SX.sym("u", ni)
-    qq = ca.SX(qn)
-    for k, iq in enumerate(qi):
-        qq[iq] = qa_t[k]
-    # end point: Newton on the loop residual with the independent coordinates fixed; v = S u at the
-    # predictor (it is O(h^3) from the manifold: S differs from S(q+) by round-off after Newton)
+    # RK4 on (q_i, u); the stage configurations are the second-order expansion of the loop manifold
+    # about q_k, q_k (+) (S_k dq_i + 1/2 a_c,k (c h)^2), O(h^3) from it (a_c,k: the acceleration of the
+    # loops at u' = 0 for the velocity u_k, quadratic in it). Written as SX functions (a stage, the end
+    # point) composed in MX: each appears once in the generated code
+    qk = ca.SX.sym("q", nq)
+    qa0 = ca.SX.sym("qi", ni)
+    u0 = ca.SX.sym("u", ni)
+    Sdr = ca.SX.sym("S", len(vd), ni)
+    ac = ca.SX.sym("ac", nv)
+    hh = ca.SX.sym("h")
+    ks = ca.SX.sym("k", na)
+    rests = ca.SX.sym("rest", na)
+    qa_of = {iq: k for k, iq in enumerate(qi)}
+    aq = [qa_of.get(i) for i in qa]  # actuated q in the independent vector (None: not independent)
+
+    def predict(dqi, c):
+        """q_k (+) (S dq_i + c a_c), the independent coordinates of the result q_i,k + dq_i."""
+        dv = ca.SX(nv, 1)
+        dv[vi] = dqi
+        dv[vd] = ca.mtimes(Sdr, dqi)
+        qq = T.integrate(qk, dv + c * ac)
+        for k, iq in enumerate(qi):
+            qq[iq] = qa0[k] + dqi[k]
+        return qq
+
+    def efforts(fcol, qq):
+        act = ca.vertcat(*[qq[qa[k]] for k in range(na)])
+        return fcol - ks * (act - rests)
+
+    # stage: from (u_k, u'_k) of the previous stage and the step fraction a (h/2 or h): the
+    # configuration q (+) (S a u_k + a^2/2 a_c), velocity u + a u'_k, efforts at that configuration
+    uk = ca.SX.sym("uk", ni)
+    dk = ca.SX.sym("dk", ni)
+    fcol = ca.SX.sym("f", na)
+    a_ = ca.SX.sym("a")
+    qst = predict(a_ * uk, 0.5 * a_ * a_)
+    f_stage = ca.Function("stage", [qk, qa0, u0, uk, dk, Sdr, ac, a_, fcol, ks, rests],
+                          [ca.densify(qst), u0 + a_ * dk, efforts(fcol, qst)], opts)
+    f_eff0 = ca.Function("eff0", [qk, fcol, ks, rests], [efforts(fcol, qk)], opts)
+
+    # end point: the RK4 combination, the expansion, then Newton on the loop residual with the
+    # independent coordinates fixed; v = S u at the predictor (it is O(h^3) from the manifold: S differs
+    # from S(q+) by round-off after Newton)
+    us4 = [u0] + [ca.SX.sym(f"u{k}", ni) for k in (2, 3, 4)]
+    ud4 = [ca.SX.sym(f"ud{k}", ni) for k in (1, 2, 3, 4)]
+    dqa = hh / 6 * (us4[0] + 2 * us4[1] + 2 * us4[2] + us4[3])
+    uf = u0 + hh / 6 * (ud4[0] + 2 * ud4[1] + 2 * ud4[2] + ud4[3])
+    qq = predict(dqa, 0.5 * hh * hh)
     for it in range(final_newton):
         R, t, Jc = T.kinematics(qq)
         rr, Jcon, pts = loops(R, t, Jc)
@@ -775,14 +815,9 @@ def build_functions(robot, final_newton: int = 1):
     vf = ca.mtimes(Sf, uf)
     # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
     guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))
-    f_final = ca.Function("newton_f", [qn, qa_t, uf], [ca.densify(qq), ca.densify(vf), guard], opts)
-    dq = ca.SX.sym("dv", nv)
-    f_int = ca.Function("integ", [qn, dq], [T.integrate(qn, dq)], opts)
+    f_final = ca.Function("newton_f", [qk, qa0, *us4, *ud4, Sdr, ac, hh],
+                          [ca.densify(qq), ca.densify(vf), ca.densify(uf), guard], opts)
 
-    # MX composition: each SX function appears once in the generated code. RK4 on (q_i, u); the
-    # stage configurations are the second-order expansion of the loop manifold about q_k,
-    # q_k (+) (S_k dq_i + 1/2 a_c,k (c h)^2), O(h^3) from it (a_c,k: the acceleration of the loops at
-    # u' = 0 for the velocity u_k, quadratic in it)
     Q = ca.MX.sym("q", nq)
     U = ca.MX.sym("u", ni)
     F = ca.MX.sym("F", na, 3)
@@ -793,29 +828,14 @@ def build_functions(robot, final_newton: int = 1):
     LO = ca.MX.sym("lo", na)
     HI = ca.MX.sym("hi", na)
     QA0 = ca.vertcat(*[Q[i] for i in qi])
-    qa_of = {iq: k for k, iq in enumerate(qi)}
-    aq = [qa_of.get(i) for i in qa]  # actuated q in the independent vector (None: not independent)
-
-    def efforts(col, QA, Qfull):
-        act = ca.vertcat(*[QA[aq[k]] if aq[k] is not None else Qfull[qa[k]] for k in range(na)])
-        return F[:, col] - K * (act - REST)
-
-    ud1, v1, ac1, S1 = f_dyn(Q, U, efforts(0, QA0, Q), P)
-    QA2 = QA0 + 0.5 * H * U
-    U2 = U + 0.5 * H * ud1
-    Q2 = f_int(Q, 0.5 * H * v1 + 0.125 * H * H * ac1)
-    ud2, v2, _, _ = f_dyn(Q2, U2, efforts(1, QA2, Q2), P)
-    QA3 = QA0 + 0.5 * H * U2
-    U3 = U + 0.5 * H * ud2
-    Q3 = f_int(Q, ca.mtimes(S1, 0.5 * H * U2) + 0.125 * H * H * ac1)
-    ud3, v3, _, _ = f_dyn(Q3, U3, efforts(1, QA3, Q3), P)
-    QA4 = QA0 + H * U3
-    U4 = U + H * ud3
-    Q4 = f_int(Q, ca.mtimes(S1, H * U3) + 0.5 * H * H * ac1)
-    ud4, v4, _, _ = f_dyn(Q4, U4, efforts(2, QA4, Q4), P)
-    DQA = H / 6 * (U + 2 * U2 + 2 * U3 + U4)
-    Un = U + H / 6 * (ud1 + 2 * ud2 + 2 * ud3 + ud4)
-    Qn, Vn, RES = f_final(f_int(Q, ca.mtimes(S1, DQA) + 0.5 * H * H * ac1), QA0 + DQA, Un)
+    ud1, ac1, S1 = f_dyn(Q, U, f_eff0(Q, F[:, 0], K, REST), P)
+    Q2, U2, E2 = f_stage(Q, QA0, U, U, ud1, S1, ac1, 0.5 * H, F[:, 1], K, REST)
+    ud2, _, _ = f_dyn(Q2, U2, E2, P)
+    Q3, U3, E3 = f_stage(Q, QA0, U, U2, ud2, S1, ac1, 0.5 * H, F[:, 1], K, REST)
+    ud3, _, _ = f_dyn(Q3, U3, E3, P)
+    Q4, U4, E4 = f_stage(Q, QA0, U, U3, ud3, S1, ac1, H, F[:, 2], K, REST)
+    ud4, _, _ = f_dyn(Q4, U4, E4, P)
+    Qn, Vn, Un, RES = f_final(Q, QA0, U, U2, U3, U4, ud1, ud2, ud3, ud4, S1, ac1, H)
     QAn = ca.vertcat(*[Qn[i] for i in qa])
     VIOL = ca.mmax(ca.fmax(LO - QAn, QAn - HI))  # > 0: an actuated joint outside [lo, hi]
     f_step = ca.Function("step", [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, Un, ca.vertcat(RES, VIOL)],
