@@ -25,7 +25,8 @@ Two functions are compiled:
     iterations on the loop residual (independent coordinates fixed) from that expansion, and
     ``v+ = S u+``. ``F`` (3 x na, row-major): actuator efforts at t, t + h/2 and t + h (held
     efforts plus a time-only disturbance); ``k``, ``rest``: linear springs on the actuated joints;
-    ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
+    ``residual``: the largest loop residual [m] the last Newton iteration started from (q+ is one
+    iteration closer, about its square: a bound of q+'s; NaN if q+ or v+ is not finite);
     ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
 ``rollout(q, u, F, k, rest, h, p, lo, hi) -> (Q, V, U, checks)``
@@ -57,7 +58,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "11"
+CODE_VERSION = "12"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -301,9 +302,10 @@ class CompiledDynamics:
     def step(self, q, u, F, h, out=None):
         """One RK4 step from (q, u) with stage efforts F (3, na): (q+, v+, residual, limit violation).
 
-        ``residual``: the largest loop residual of q+ [m], NaN if q+ or v+ is not finite; ``limit
-        violation`` > 0 when an actuated joint is outside the bounds of :meth:`set_limits`. ``out``:
-        (q+, v+) arrays to write into (else internal buffers, overwritten by the next call)."""
+        ``residual``: the largest loop residual [m] before the last Newton iteration (a bound of q+'s),
+        NaN if q+ or v+ is not finite; ``limit violation`` > 0 when an actuated joint is outside the
+        bounds of :meth:`set_limits`. ``out``: (q+, v+) arrays to write into (else internal buffers,
+        overwritten by the next call)."""
         self._sq[:] = q
         self._su[:] = u
         self._sF[:] = F
@@ -365,7 +367,7 @@ class Stepper:
 class Rollout:
     """``ROLLOUT_STEPS`` compiled steps per call (the generated ``rollout``), reading (q, u) and the
     per-step stage efforts :attr:`F` (steps, 3, na) and writing one row per step into :attr:`Q`,
-    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step's q+, limit violation]).
+    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step, a bound of its q+'s, limit violation]).
     :meth:`bind` points the inputs and results at other arrays (e.g. rows of a simulation log: no
     copies); springs, h, inertias and limits are those of the :class:`CompiledDynamics`."""
 
@@ -408,7 +410,7 @@ class BatchStep:
         self.params = np.array(params, float).reshape(n, -1)
         self.lo, self.hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
         self.q_next, self.v_next, self.u_next = np.zeros((n, nq)), np.zeros((n, nv)), np.zeros((n, ni))
-        self.checks = np.zeros((n, 2))  # per plant: [loop residual of q+, limit violation]
+        self.checks = np.zeros((n, 2))  # per plant: [loop residual (bound of q+'s), limit violation]
         self._buf, self._call = f.buffer()
         for i, a in enumerate((self.q, self.u, self.F, self.k, self.rest, self.h, self.params, self.lo, self.hi)):
             self._buf.set_arg(i, memoryview(a))
@@ -422,7 +424,7 @@ class BatchStep:
 
     @property
     def residual(self) -> np.ndarray:
-        """Loop residual [m] of every plant's last q+ (NaN: not finite)."""
+        """Loop residual [m] of every plant's last step, a bound of its q+'s (NaN: not finite)."""
         return self.checks[:, 0]
 
     @property
@@ -485,6 +487,9 @@ def batch_stepper(robots) -> BatchStep:
 def build_functions(robot, final_newton: int = 1):
     """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring)."""
     import casadi as ca
+
+    if final_newton < 1:
+        raise ValueError("final_newton: at least one Newton iteration puts the end point on the loops")
 
     from .symbolic import TreeSX, cross, motion_cross
 
@@ -809,9 +814,9 @@ def build_functions(robot, final_newton: int = 1):
         dv = ca.SX(nv, 1)
         dv[vd] = -fac.solve(rr)
         qq = T.integrate(qq, dv)
-    R, t, _ = T.kinematics(qq)
-    res = ca.vertcat(*[T.point(R, t, e2.joint, e2.placement.translation)
-                       - T.point(R, t, e1.joint, e1.placement.translation) for e1, e2 in ends])
+    # the residual the last iteration started from: q+ is one Newton iteration closer (about its
+    # square), so it bounds q+'s, and costs no forward kinematics of q+
+    res = rr
     vf = ca.mtimes(Sf, uf)
     # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
     guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))
