@@ -62,8 +62,10 @@ CODE_VERSION = "12"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
-#: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
-CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
+#: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer; -fno-semantic-interposition lets
+#: the compiler inline the generated code's helpers (casadi_sq, casadi_fabs, ...: exported symbols of a
+#: shared library, called otherwise), ~4 % fewer instructions per step, the same arithmetic
+CFLAGS = ("-O2", "-march=native", "-fno-semantic-interposition", "-shared", "-fPIC")
 
 
 def _cpu() -> str:
