@@ -80,18 +80,20 @@ def _exp6(nu, om):
     th2 = ca.dot(om, om)
     small = th2 < 1e-8
     th = ca.sqrt(ca.if_else(small, 1.0, th2))
-    s, c = ca.sin(th), ca.cos(th)
-    half = ca.sin(0.5 * th)
-    a = ca.if_else(small, 1 - th2 / 6 + th2 * th2 / 120, s / th)            # sin th / th
-    b = ca.if_else(small, 0.5 - th2 / 24 + th2 * th2 / 720, 2 * half * half / ca.if_else(small, 1.0, th2))
-    cc = ca.if_else(small, 1.0 / 6 - th2 / 120 + th2 * th2 / 5040, (th - s) / (th * ca.if_else(small, 1.0, th2)))
+    half, chalf = ca.sin(0.5 * th), ca.cos(0.5 * th)
+    s = 2 * half * chalf  # sin th from the half angle (one sine-cosine pair)
+    ith = recip(th)  # (one division; the series' constant divisors as products)
+    ith2 = ith * ith
+    a = ca.if_else(small, 1 - th2 * (1 / 6) + th2 * th2 * (1 / 120), s * ith)            # sin th / th
+    b = ca.if_else(small, 0.5 - th2 * (1 / 24) + th2 * th2 * (1 / 720), 2 * half * half * ith2)
+    cc = ca.if_else(small, 1.0 / 6 - th2 * (1 / 120) + th2 * th2 * (1 / 5040), (th - s) * (ith * ith2))
     K = skew(om)
     K2 = ca.mtimes(K, K)
     R = ca.SX.eye(3) + a * K + b * K2
     V = ca.SX.eye(3) + b * K + cc * K2
     # quaternion of the rotation: (sin(th/2)/th om, cos(th/2))
-    sh = ca.if_else(small, 0.5 - th2 / 48 + th2 * th2 / 3840, half / th)
-    ch = ca.if_else(small, 1 - th2 / 8 + th2 * th2 / 384, ca.cos(0.5 * th))
+    sh = ca.if_else(small, 0.5 - th2 * (1 / 48) + th2 * th2 * (1 / 3840), half * ith)
+    ch = ca.if_else(small, 1 - th2 * (1 / 8) + th2 * th2 * (1 / 384), chalf)
     return R, ca.mtimes(V, nu), ca.vertcat(sh * om, ch)
 
 
