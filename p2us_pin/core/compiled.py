@@ -58,7 +58,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "13"
+CODE_VERSION = "14"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -811,15 +811,21 @@ def build_functions(robot, final_newton: int = 1):
         R, t, Jc = T.kinematics(qq)
         rr, Jcon, pts = loops(R, t, Jc)
         fac = BlockFactor(Jcon[:, vd])
-        if it == 0:
-            Sf, _, _ = null_space(Jcon, fac=fac)
         dv = ca.SX(nv, 1)
-        dv[vd] = -fac.solve(rr)
+        if it == 0:
+            # v+ = S u+ as one more right-hand side of the same solve: v_d = -Jd^-1 Ji u+ (S itself
+            # is not needed)
+            X = fac.solve(ca.horzcat(rr, ca.mtimes(Jcon[:, vi], uf)))
+            vf = ca.SX(nv, 1)
+            vf[vi] = uf
+            vf[vd] = -X[:, 1]
+            dv[vd] = -X[:, 0]
+        else:
+            dv[vd] = -fac.solve(rr)
         qq = T.integrate(qq, dv)
     # the residual the last iteration started from: q+ is one Newton iteration closer (about its
     # square), so it bounds q+'s, and costs no forward kinematics of q+
     res = rr
-    vf = ca.mtimes(Sf, uf)
     # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
     guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))
     f_final = ca.Function("newton_f", [qk, qa0, *us4, *ud4, Sdr, ac, hh],
