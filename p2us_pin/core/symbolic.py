@@ -12,11 +12,15 @@ time derivative of ``Jcol_j``. Supported joints: revolute and prismatic (princip
 and the free flyer (``q = [p, quaternion x y z w]``, ``v`` in the body frame, integrated by the SE(3)
 exponential as ``pin.integrate``).
 
-The algorithms are O(n) passes over the tree in independent coordinates (``v = S u``): with
-``JS_i = J_i S`` (6 x ni) for every body, ``M_r = sum JS_i^T Y_i JS_i``, the bias forces of a
-Newton-Euler pass ``f_i = Y_i a_i + ov_i x* (Y_i ov_i)`` give ``S^T (M a + h) = sum JS_i^T f_i``, and
-Pinocchio's Coriolis matrix (``computeCoriolisMatrix``: ``C = sum_i J_i^T (Y_i dJ_i + B_i J_i)``,
-``B_i = 1/2 (ov_i x* Y_i - Y_i ov_i x) + 1/2 (Y_i ov_i) xbar*``) enters ``C_r = S^T M Sdot + S^T C S``.
+The algorithms are O(n) passes over the tree in joint space, each body in the columns of its
+supporting joints only (J_i: 6 x nv_i, structurally sparse), projected once onto the independent
+coordinates (``v = S u``): ``M = sum J_i^T Y_i J_i`` (per body about its centre of mass: com velocity
+and body-frame angular velocity columns, :meth:`TreeSX.com_columns`), the bias forces of a
+Newton-Euler pass ``f_i = Y_i a_i + ov_i x* (Y_i ov_i)`` as ``tau = sum J_i^T f_i``, and Pinocchio's
+Coriolis matrix (``computeCoriolisMatrix``: ``C = sum_i J_i^T (Y_i dJ_i + B_i J_i)``,
+``B_i = 1/2 (ov_i x* Y_i - Y_i ov_i x) + 1/2 (Y_i ov_i) xbar*``); then ``M_r = S^T M S``,
+``S^T (M a + h) = S^T tau`` and ``C_r = S^T (M Sdot + C S)``. A body moved by few joints (a leg of a
+parallel mechanism) costs in its own joints, not in the independent coordinates.
 The tests check every term against Pinocchio to 1e-12.
 """
 
