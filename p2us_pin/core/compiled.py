@@ -58,7 +58,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "14"
+CODE_VERSION = "15"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -578,8 +578,9 @@ def build_functions(robot, final_newton: int = 1):
                     tau[ia] += ca.dot(Va, F) + (0 if Wa is None or nb is None else ca.dot(Wa, nb))
         return Mf, tau
 
-    def project_sym(Mf, S):
-        """S^T M S (upper triangle computed, mirrored) for M given as {(a, b): M_ab, a <= b}."""
+    def project_sym(Mf, S, with_ms=False):
+        """S^T M S (upper triangle computed, mirrored) for M given as {(a, b): M_ab, a <= b} (with_ms:
+        and M S)."""
         Ms = ca.SX(nv, nv)
         for (a, b), e in Mf.items():
             Ms[a, b] = e
@@ -592,7 +593,7 @@ def build_functions(robot, final_newton: int = 1):
                 e = ca.mtimes(S[:, a].T, MS[:, b])
                 out[a, b] = e
                 out[b, a] = e
-        return out
+        return (out, MS) if with_ms else out
 
     psym = ca.SX.sym("p", T.n_params)
     # inertia parameters that are zero in the model (a centre of mass on the joint axis, products of
@@ -736,24 +737,24 @@ def build_functions(robot, final_newton: int = 1):
                        for (e1, e2), (p1, p2) in zip(ends, pts)])
     acc0 = ca.SX(nv, 1)
     acc0[vd] = -fac.solve(gam)
-    A0 = T.propagate(Jc, acc0)
     rhs = ca.SX(ni, 1)
     for k in range(na):
         rhs += Sx[va[k], :].T * fs[k]
 
     def bias(j, cw, Rt, Ib, mass, wb):
-        """Newton-Euler force of body j about its com at the zero-u' acceleration: (m a_c, I_b al_b +
-        w_b x I_b w_b), a_c the classical com acceleration (gravity as the base acceleration -g)."""
+        """Newton-Euler force of body j about its com at zero joint acceleration: (m a_c, I_b al_b +
+        w_b x I_b w_b), a_c the classical com acceleration (gravity as the base acceleration -g); the
+        loop acceleration acc0 enters as M acc0."""
         w, lv = ov[j][3:], ov[j][:3]
-        oa = ob[j] + A0[j] + ca.SX(a0)
+        oa = ob[j] + ca.SX(a0)
         vc = lv + cross(w, cw)
         ac = oa[:3] + cross(oa[3:], cw) + cross(w, vc)
         wb = ca.mtimes(Rt, w) if wb is None else wb
         return mass * ac, ca.mtimes(Ib, ca.mtimes(Rt, oa[3:])) + cross(wb, ca.mtimes(Ib, wb))
 
     Mf, tau = joint_space(qs, R, t, Jc, bias, vs)
-    Mr = project_sym(Mf, Sx)
-    rhs -= ca.mtimes(Sx.T, tau)
+    Mr, MS = project_sym(Mf, Sx, with_ms=True)
+    rhs -= ca.mtimes(Sx.T, tau) + ca.mtimes(MS[vd, :].T, acc0[vd])  # S^T (tau + M acc0)
     udot = spd_solve(Mr, rhs)
     opts = {"cse": True}
     # (u', v = S u, a_c = the acceleration at u' = 0: the second-order term of the manifold)
