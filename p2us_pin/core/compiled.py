@@ -631,7 +631,7 @@ def build_functions(robot, final_newton: int = 1):
                     blk[:, jm.idx_v + c] += sgn * (d[:3] + cross(d[3:], pp) + cross(col[3:], pdot))
         dJrows.append(blk)
     dJcon = ca.vertcat(*dJrows)
-    S, _, fac = null_space(Jcon, fac=BlockFactor(Jcon[:, vd]))
+    S, _, fac = null_space(Jcon)
     Sd = ca.SX(nv, ni)
     Sd[vd, :] = -fac.solve(ca.mtimes(dJcon, S))
     # joint space, then projected: M_r = S^T M S, G_r = S^T g, C_r = S^T (M Sdot + C S) with Pinocchio's
@@ -772,9 +772,6 @@ def build_functions(robot, final_newton: int = 1):
     hh = ca.SX.sym("h")
     ks = ca.SX.sym("k", na)
     rests = ca.SX.sym("rest", na)
-    qa_of = {iq: k for k, iq in enumerate(qi)}
-    aq = [qa_of.get(i) for i in qa]  # actuated q in the independent vector (None: not independent)
-
     def predict(dqi, c):
         """q_k (+) (S dq_i + c a_c), the independent coordinates of the result q_i,k + dq_i."""
         dv = ca.SX(nv, 1)
@@ -810,7 +807,7 @@ def build_functions(robot, final_newton: int = 1):
     qq = predict(dqa, 0.5 * hh * hh)
     for it in range(final_newton):
         R, t, Jc = T.kinematics(qq)
-        rr, Jcon, pts = loops(R, t, Jc)
+        rr, Jcon, _ = loops(R, t, Jc)
         fac = BlockFactor(Jcon[:, vd])
         dv = ca.SX(nv, 1)
         if it == 0:
