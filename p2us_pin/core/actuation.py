@@ -18,12 +18,38 @@ True``: the simulator then integrates ``xa`` in the same Runge-Kutta stages as (
 calls ``project(t, dt, xa) -> xa`` (bounds such as pressures clamped to [return, supply]; the model
 counts what it clamps). ``step`` is then not called.
 
+A continuous model whose force and rate depend only on the actuated joints (``y = q[idx_qa]``,
+``y' = v[idx_va]``), its states and the held command (not on t) may also give them as expressions
+(:meth:`Actuation.symbolic`, a :class:`SymbolicActuation`): the compiled backend then integrates its
+states inside the generated RK4 step (:mod:`p2us_pin.core.compiled`); ``project`` still runs after
+each step, in Python.
+
 :class:`JointEffort` is the ideal actuator (the command is the efforts, optionally saturated).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
+
+
+@dataclass(frozen=True)
+class SymbolicActuation:
+    """A continuous actuation model as expressions: ``fn(y, yd, xa, u, p) -> (tau_a, xa')`` on CasADi SX
+    column vectors (y, yd: actuated positions and velocities (na,), xa: states (n_states,), u: the held
+    command (n_commands,), p: the numeric parameters ``params``), built once per ``key``.
+
+    ``key`` names the structure of the expressions (the model's class and version: part of the
+    compiled library's cache key); ``params`` are inputs of the generated code (changing them needs no
+    new build)."""
+
+    key: str
+    n_states: int
+    n_commands: int
+    params: np.ndarray
+    fn: Callable
 
 
 class Actuation:
@@ -52,6 +78,12 @@ class Actuation:
     def project(self, t: float, dt: float, xa: np.ndarray) -> np.ndarray:
         """States after a step of a continuous model, brought back inside their bounds."""
         return xa
+
+    def symbolic(self, robot) -> SymbolicActuation | None:
+        """The model's force and rate as expressions for the compiled step (continuous models whose force
+        and rate depend on the actuated joints only), bound to ``robot``; None: not available (the
+        interpreted step runs)."""
+        return None
 
     def params(self) -> dict:
         return {"kind": type(self).__name__, "command": self.command}

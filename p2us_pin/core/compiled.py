@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .actuation import SymbolicActuation
 from .errors import SingularityError
 from .terms import ReducedTerms
 
@@ -135,8 +136,9 @@ def _joint_of_v(model, iv: int) -> int:
     raise IndexError(iv)
 
 
-def model_key(robot, final_newton: int) -> str:
-    """Hash of everything the generated code depends on (not the inertias)."""
+def model_key(robot, final_newton: int, actuation_key: str = "") -> str:
+    """Hash of everything the generated code depends on (not the inertias); ``actuation_key``: the
+    structure of a continuous actuation model integrated in the step (:class:`SymbolicActuation`)."""
     import casadi
 
     from .symbolic import joint_kind
@@ -161,6 +163,8 @@ def model_key(robot, final_newton: int) -> str:
     for arr in (robot.idx_vi, robot.idx_va, robot.idx_qa):
         h.update(np.asarray(arr, np.int64).tobytes())
     h.update(f"task|{robot.task_joint}".encode() + robot.task_placement.homogeneous.tobytes())
+    if actuation_key:
+        h.update(f"actuation|{actuation_key}".encode())
     return h.hexdigest()[:20]
 
 
@@ -168,11 +172,15 @@ class CompiledDynamics:
     """The compiled functions of one model tree (see the module docstring). Use :func:`compiled_for`."""
 
     def __init__(self, robot, final_newton: int = 1, folder: Path | None = None,
-                 compiler: str | None = None):
+                 compiler: str | None = None, actuation: SymbolicActuation | None = None):
         import casadi as ca
 
         self.final_newton = int(final_newton)
-        self.key = model_key(robot, self.final_newton)
+        self.actuation_key = "" if actuation is None else actuation.key
+        self.nx = 0 if actuation is None else int(actuation.n_states)
+        self.ncmd = 0 if actuation is None else int(actuation.n_commands)
+        self.nap = 0 if actuation is None else len(actuation.params)
+        self.key = model_key(robot, self.final_newton, self.actuation_key)
         self.folder = Path(folder) if folder is not None else cache_dir() / self.key
         self.nq, self.nv, self.ni, self.na = robot.nq, robot.nv, robot.ni, robot.na
         self.idx_vi, self.idx_vd = robot.idx_vi.copy(), robot.idx_vd.copy()
@@ -184,27 +192,31 @@ class CompiledDynamics:
             import time
 
             t0 = time.perf_counter()
-            self._build(robot, compiler or find_compiler())
+            self._build(robot, compiler or find_compiler(), actuation)
             self.compile_s = time.perf_counter() - t0
-        self._terms = ca.external("terms", str(lib))
+        # a library with actuator states holds the step only: the terms are the plain library's (the
+        # controller's model), and its runs have a controller in the loop (no rollout)
+        self._terms = ca.external("terms", str(lib)) if actuation is None else None
         self._step = ca.external("step", str(lib))
-        self._roll = ca.external("rollout", str(lib))
+        self._roll = ca.external("rollout", str(lib)) if actuation is None else None
         self.library = self  # the object that loaded the library (forks share it)
         self._bind()
 
     # ---------------------------------------------------------------- generation
-    def _build(self, robot, cc: str | None) -> None:
+    def _build(self, robot, cc: str | None, actuation: SymbolicActuation | None = None) -> None:
         import casadi as ca
 
         if cc is None:
             raise RuntimeError("no C compiler")
-        f_terms, f_step = build_functions(robot, self.final_newton)
+        f_terms, f_step = build_functions(robot, self.final_newton, actuation)
         self.folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=self.folder) as tmp:
             cg = ca.CodeGenerator("gen.c", {"with_header": False})
-            cg.add(f_terms)
+            if actuation is None:
+                cg.add(f_terms)
             cg.add(f_step)
-            cg.add(rollout_function(f_step, ROLLOUT_STEPS))
+            if actuation is None:
+                cg.add(rollout_function(f_step, ROLLOUT_STEPS))
             cg.generate(tmp + os.sep)
             out = Path(tmp) / "lib.so"
             cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
@@ -219,7 +231,11 @@ class CompiledDynamics:
         interface: ~0.2 µs per call on top of the C function, less than a ctypes call)."""
         nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
         self._tq, self._tv = np.zeros(nq), np.zeros(nv)
-        self._tp = np.zeros(self._terms.size1_in(2))
+        self._tp = np.zeros(self._step.size1_in(6))
+        if self._terms is None:
+            self._tcall = self._no_terms
+            self._bind_steps()
+            return
         rows = self._terms.size2_out(0)  # (ni x rows) column-major = (rows x ni) row-major
         self._tout = np.zeros((rows, ni))
         nx = (rows - 2 * nv - 3 * ni - 2) // 2
@@ -233,22 +249,43 @@ class CompiledDynamics:
             buf.set_arg(i, memoryview(a))
         buf.set_res(0, memoryview(self._tout))
         self._tbuf = buf
+        self._bind_steps()
+
+    @staticmethod
+    def _no_terms():
+        raise RuntimeError("this compiled library holds the step with actuator states only: the reduced terms "
+                           "come from the robot's plain library (compiled_for(robot))")
+
+    def _bind_steps(self) -> None:
+        nq, nv, ni, na = self.nq, self.nv, self.ni, self.na
         self._sq, self._su = np.zeros(nq), np.zeros(ni)
         self._sF = np.zeros((3, na))  # column-major (na x 3) = row-major (3, na)
         self._sk, self._srest, self._sh = np.zeros(na), np.zeros(na), np.zeros(1)
         self._sp = np.zeros(self._step.size1_in(6))
         self._slo, self._shi = np.full(na, -np.inf), np.full(na, np.inf)
         self._sqn, self._svn, self._sun, self._schk = np.zeros(nq), np.zeros(nv), np.zeros(ni), np.zeros(2)
-        self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk)
+        # actuator states in and out, the held command and the actuation parameters (libraries with a
+        # continuous actuation model; the parameters survive a fork)
+        self._sx, self._sxn, self._scmd = np.zeros(self.nx), np.zeros(self.nx), np.zeros(self.ncmd)
+        old = getattr(self, "_sap", None)
+        self._sap = np.zeros(self.nap) if old is None else old.copy()
+        self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk,
+                                                  self._sx, self._sxn)
         self._stepper = self._rollout = None  # made on first use (a buffer costs ~0.1 ms to bind), then reused
 
-    def _bind_step(self, q, u, q_next, v_next, u_next, checks):
+    def _bind_step(self, q, u, q_next, v_next, u_next, checks, x=None, x_next=None):
         """A buffer of the step function reading (q, u) and writing (q+, v+, u+, [residual, violation]);
-        efforts, springs, h, inertias and limits: this object's arrays."""
+        efforts, springs, h, inertias and limits: this object's arrays. With actuator states it reads
+        ``x`` and writes ``x_next`` (the command and the actuation parameters: this object's)."""
         buf, call = self._step.buffer()
-        for i, a in enumerate((q, u, self._sF, self._sk, self._srest, self._sh, self._sp, self._slo, self._shi)):
+        args = (q, u, self._sF, self._sk, self._srest, self._sh, self._sp, self._slo, self._shi)
+        res = (q_next, v_next, u_next, checks)
+        if self.actuation_key:
+            args += (x, self._scmd, self._sap)
+            res += (x_next,)
+        for i, a in enumerate(args):
             buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((q_next, v_next, u_next, checks)):
+        for i, a in enumerate(res):
             buf.set_res(i, memoryview(a))
         return buf, call
 
@@ -274,6 +311,10 @@ class CompiledDynamics:
         self._tp[:] = params
         self._sp[:] = params
 
+    def set_actuation_params(self, params: np.ndarray) -> None:
+        """The numeric parameters of the continuous actuation model (:attr:`SymbolicActuation.params`)."""
+        self._sap[:] = params
+
     def terms_block(self, q, v) -> np.ndarray:
         """All reduced terms as one fresh (rows, ni) array (row blocks: see ``_rows``)."""
         self._tq[...] = q
@@ -298,16 +339,21 @@ class CompiledDynamics:
         self._slo[:] = -np.inf if lo is None else lo
         self._shi[:] = np.inf if hi is None else hi
 
-    def step(self, q, u, F, h, out=None):
+    def step(self, q, u, F, h, out=None, xa=None, command=None):
         """One RK4 step from (q, u) with stage efforts F (3, na): (q+, v+, residual, limit violation).
 
         ``residual``: the largest loop residual of q+ [m], NaN if q+ or v+ is not finite; ``limit
         violation`` > 0 when an actuated joint is outside the bounds of :meth:`set_limits`. ``out``:
-        (q+, v+) arrays to write into (else internal buffers, overwritten by the next call)."""
+        (q+, v+) arrays to write into (else internal buffers, overwritten by the next call). With a
+        continuous actuation model: its states ``xa`` and held ``command`` (the states after the step:
+        :attr:`_sxn`; F then holds the efforts added to the model's, e.g. a disturbance)."""
         self._sq[:] = q
         self._su[:] = u
         self._sF[:] = F
         self._sh[0] = h
+        if self.actuation_key:
+            self._sx[:] = xa
+            self._scmd[:] = command
         self._scall()
         if out is not None:  # (rebinding the result buffers costs more than these two copies)
             out[0][:] = self._sqn
@@ -315,13 +361,13 @@ class CompiledDynamics:
             return out[0], out[1], float(self._schk[0]), float(self._schk[1])
         return self._sqn, self._svn, float(self._schk[0]), float(self._schk[1])
 
-    def stepper(self, q, u, h) -> "Stepper":
-        """The :class:`Stepper` of this object, reset to (q, u) with step h (efforts, springs, limits: this
-        object's); one per object, reused (a new simulation resets it)."""
+    def stepper(self, q, u, h, xa=None) -> "Stepper":
+        """The :class:`Stepper` of this object, reset to (q, u) (actuator states xa) with step h (efforts,
+        springs, limits: this object's); one per object, reused (a new simulation resets it)."""
         if self._stepper is None:
-            self._stepper = Stepper(self, q, u, h)
+            self._stepper = Stepper(self, q, u, h, xa)
         else:
-            self._stepper.reset(q, u, h)
+            self._stepper.reset(q, u, h, xa)
         return self._stepper
 
 
@@ -329,27 +375,35 @@ class Stepper:
     """Successive compiled steps without copying the state in: two buffers of the step function with
     swapped arguments and results (A: (q, u) -> (q', u'), B: (q', u') -> (q, u)), so each step reads
     the previous one's result where it was written. Set the stage efforts in :attr:`F` (3, na)
-    before :meth:`advance`; :attr:`checks` holds [residual, limit violation] of the last step."""
+    before :meth:`advance`; :attr:`checks` holds [residual, limit violation] of the last step. With
+    a continuous actuation model the actuator states ride along the same way (:meth:`xa`: the last
+    step's, writable in place, e.g. by a projection); the held command: :attr:`command`."""
 
-    def __init__(self, cd: CompiledDynamics, q, u, h):
+    def __init__(self, cd: CompiledDynamics, q, u, h, xa=None):
         nq, nv, ni = cd.nq, cd.nv, cd.ni
         self._q = (np.array(q, float).reshape(nq), np.zeros(nq))
         self._u = (np.array(u, float).reshape(ni), np.zeros(ni))
         self._v = (np.zeros(nv), np.zeros(nv))
+        self._x = (np.zeros(cd.nx) if xa is None else np.array(xa, float).reshape(cd.nx), np.zeros(cd.nx))
         self.checks = np.zeros(2)
         self.F = cd._sF
+        self.command = cd._scmd
         cd._sh[0] = h
-        ab = cd._bind_step(self._q[0], self._u[0], self._q[1], self._v[1], self._u[1], self.checks)
-        ba = cd._bind_step(self._q[1], self._u[1], self._q[0], self._v[0], self._u[0], self.checks)
+        ab = cd._bind_step(self._q[0], self._u[0], self._q[1], self._v[1], self._u[1], self.checks,
+                           self._x[0], self._x[1])
+        ba = cd._bind_step(self._q[1], self._u[1], self._q[0], self._v[0], self._u[0], self.checks,
+                           self._x[1], self._x[0])
         self._bufs = (ab[0], ba[0])
         self._calls = (ab[1], ba[1])
         self._i = 0
         self._cd = cd
 
-    def reset(self, q, u, h) -> None:
-        """Start again from (q, u) with step h."""
+    def reset(self, q, u, h, xa=None) -> None:
+        """Start again from (q, u) (and actuator states xa) with step h."""
         self._q[0][:] = q
         self._u[0][:] = u
+        if xa is not None:
+            self._x[0][:] = xa
         self._i = 0
         self.checks[:] = 0.0
         self._cd._sh[0] = h
@@ -360,6 +414,10 @@ class Stepper:
         self._calls[i]()
         self._i = 1 - i
         return self._q[1 - i], self._v[1 - i]
+
+    def xa(self) -> np.ndarray:
+        """The actuator states the next step reads (the last step's result; empty without a model)."""
+        return self._x[self._i]
 
 
 class Rollout:
@@ -482,8 +540,9 @@ def batch_stepper(robots) -> BatchStep:
     return BatchStep(lib, len(robots), [f.params for f in fasts], robots[0].idx_vi)
 
 
-def build_functions(robot, final_newton: int = 1):
-    """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring)."""
+def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation | None = None):
+    """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring); with
+    ``actuation`` the step also integrates its states (inputs ``xa``, ``cmd``, ``ap``, result ``xa_next``)."""
     import casadi as ca
 
     from .symbolic import TreeSX, cross, motion_cross
@@ -744,31 +803,59 @@ def build_functions(robot, final_newton: int = 1):
     qa_of = {iq: k for k, iq in enumerate(qi)}
     aq = [qa_of.get(i) for i in qa]  # actuated q in the independent vector (None: not independent)
 
-    def efforts(col, QA, Qfull):
-        act = ca.vertcat(*[QA[aq[k]] if aq[k] is not None else Qfull[qa[k]] for k in range(na)])
-        return F[:, col] - K * (act - REST)
+    nx = 0 if actuation is None else int(actuation.n_states)
+    has_act = actuation is not None
+    if has_act:  # continuous actuation: y = the actuated joints (independent, checked by compiled_for), y' = u
+        X = ca.MX.sym("xa", nx)
+        CMD = ca.MX.sym("cmd", actuation.n_commands)
+        AP = ca.MX.sym("ap", len(actuation.params))
+        sy, syd = ca.SX.sym("y", na), ca.SX.sym("yd", na)
+        sx, su, sp = ca.SX.sym("xa", nx), ca.SX.sym("cmd", actuation.n_commands), ca.SX.sym("ap", len(actuation.params))
+        fa, ra = actuation.fn(sy, syd, sx, su, sp)
+        f_act = ca.Function("act", [sy, syd, sx, su, sp], [ca.densify(ca.vec(fa)), ca.densify(ca.vec(ra))],
+                            opts)
 
-    ud1, v1, ac1, S1 = f_dyn(Q, U, efforts(0, QA0, Q), P)
+    def efforts(col, QA, Qfull, Us=None, Xs=None):
+        """Stage efforts and (continuous actuation) the actuator-state rate."""
+        act = ca.vertcat(*[QA[aq[k]] if aq[k] is not None else Qfull[qa[k]] for k in range(na)])
+        f = F[:, col] - K * (act - REST)
+        if not has_act:
+            return f, None
+        yd = ca.vertcat(*[Us[aq[k]] for k in range(na)])
+        fx, rx = f_act(act, yd, Xs, CMD, AP)
+        return f + fx, rx
+
+    f1, r1 = efforts(0, QA0, Q, U, X if has_act else None)
+    ud1, v1, ac1, S1 = f_dyn(Q, U, f1, P)
     QA2 = QA0 + 0.5 * H * U
     U2 = U + 0.5 * H * ud1
     Q2 = f_int(Q, 0.5 * H * v1 + 0.125 * H * H * ac1)
-    ud2, v2, _, _ = f_dyn(Q2, U2, efforts(1, QA2, Q2), P)
+    f2, r2 = efforts(1, QA2, Q2, U2, X + 0.5 * H * r1 if has_act else None)
+    ud2, v2, _, _ = f_dyn(Q2, U2, f2, P)
     QA3 = QA0 + 0.5 * H * U2
     U3 = U + 0.5 * H * ud2
     Q3 = f_int(Q, ca.mtimes(S1, 0.5 * H * U2) + 0.125 * H * H * ac1)
-    ud3, v3, _, _ = f_dyn(Q3, U3, efforts(1, QA3, Q3), P)
+    f3, r3 = efforts(1, QA3, Q3, U3, X + 0.5 * H * r2 if has_act else None)
+    ud3, v3, _, _ = f_dyn(Q3, U3, f3, P)
     QA4 = QA0 + H * U3
     U4 = U + H * ud3
     Q4 = f_int(Q, ca.mtimes(S1, H * U3) + 0.5 * H * H * ac1)
-    ud4, v4, _, _ = f_dyn(Q4, U4, efforts(2, QA4, Q4), P)
+    f4, r4 = efforts(2, QA4, Q4, U4, X + H * r3 if has_act else None)
+    ud4, v4, _, _ = f_dyn(Q4, U4, f4, P)
     DQA = H / 6 * (U + 2 * U2 + 2 * U3 + U4)
     Un = U + H / 6 * (ud1 + 2 * ud2 + 2 * ud3 + ud4)
     Qn, Vn, RES = f_final(f_int(Q, ca.mtimes(S1, DQA) + 0.5 * H * H * ac1), QA0 + DQA, Un)
     QAn = ca.vertcat(*[Qn[i] for i in qa])
     VIOL = ca.mmax(ca.fmax(LO - QAn, QAn - HI))  # > 0: an actuated joint outside [lo, hi]
-    f_step = ca.Function("step", [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, Un, ca.vertcat(RES, VIOL)],
-                         ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"],
-                         ["q_next", "v_next", "u_next", "checks"])
+    ins, outs = [Q, U, F, K, REST, H, P, LO, HI], [Qn, Vn, Un, ca.vertcat(RES, VIOL)]
+    names_in = ["q", "u", "F", "k", "rest", "h", "p", "lo", "hi"]
+    names_out = ["q_next", "v_next", "u_next", "checks"]
+    if has_act:
+        ins += [X, CMD, AP]
+        outs.append(X + H / 6 * (r1 + 2 * r2 + 2 * r3 + r4))
+        names_in += ["xa", "cmd", "ap"]
+        names_out.append("xa_next")
+    f_step = ca.Function("step", ins, outs, names_in, names_out)
     return f_terms, f_step
 
 
@@ -869,16 +956,19 @@ class BlockFactor:
         return X
 
 
-def compiled_for(robot, final_newton: int = 1, quiet: bool = False):
+def compiled_for(robot, final_newton: int = 1, quiet: bool = False, actuation: SymbolicActuation | None = None):
     """The :class:`CompiledDynamics` of ``robot`` (built or loaded from the cache), bound to its
-    inertias; None, with a one-line warning, when the model is unsupported or no compiler works."""
+    inertias (and to the parameters of ``actuation``, a continuous actuation model integrated in the
+    step); None, with a one-line warning, when the model is unsupported or no compiler works."""
     why = unsupported_reason(robot)
+    if why is None and actuation is not None and not robot.actuated_are_independent:
+        why = "actuator states with actuated joints that are not independent coordinates"
     if why is not None:
         if not quiet:
             warnings.warn(f"compiled backend unavailable for '{robot.name}' ({why}): using the interpreted dynamics",
                           RuntimeWarning, stacklevel=2)
         return None
-    key = model_key(robot, final_newton)
+    key = model_key(robot, final_newton, "" if actuation is None else actuation.key)
     cd = _REGISTRY.get(key)
     if cd is None:
         lib = cache_dir() / key / "lib.so"
@@ -889,14 +979,17 @@ def compiled_for(robot, final_newton: int = 1, quiet: bool = False):
                               "interpreted dynamics", RuntimeWarning, stacklevel=2)
             return None
         try:
-            cd = CompiledDynamics(robot, final_newton, compiler=cc)
+            cd = CompiledDynamics(robot, final_newton, compiler=cc, actuation=actuation)
         except (RuntimeError, OSError) as exc:
             if not quiet:
                 warnings.warn(f"compiled backend unavailable ({' '.join(str(exc).split())}): using the interpreted "
                               "dynamics", RuntimeWarning, stacklevel=2)
             return None
         _REGISTRY[key] = cd
-    return BoundDynamics(cd, robot)
+    bd = BoundDynamics(cd, robot)
+    if actuation is not None:
+        bd.cd.set_actuation_params(actuation.params)
+    return bd
 
 
 class BoundDynamics:

@@ -424,17 +424,19 @@ def simulate(
         import warnings
 
         why = None
+        sym = actuation.symbolic(robot) if cont else None
         if integrator != "rk4":
             why = f"integrator '{integrator}'"
-        elif cont:
-            why = "a continuous actuation model"
+        elif cont and sym is None:
+            why = "a continuous actuation model without a symbolic form"
         elif disturbance is not None and not getattr(disturbance, "time_only", False):
             why = "a disturbance that may depend on the state"
         if why is None:
-            fast = robot._fast
-            if fast is None:
-                from .compiled import compiled_for
+            from .compiled import compiled_for
 
+            # (continuous actuation: its states are integrated in the generated step, a library of their own)
+            fast = robot._fast if sym is None else compiled_for(robot, actuation=sym)
+            if fast is None and sym is None:
                 fast = compiled_for(robot)
         else:
             warnings.warn(f"compiled step not used for {why}: the interpreted RK4 step runs", RuntimeWarning,
@@ -449,8 +451,10 @@ def simulate(
         fast.cd.set_spring(None if spring is None else spring.k, None if spring is None else spring.rest)
         fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
         if not passive:  # (a passive run makes it after its chunks)
-            stepper = fast.cd.stepper(q, v[ivi], dt)  # each step reads the previous one's result in place
+            # each step reads the previous one's result in place (actuator states too)
+            stepper = fast.cd.stepper(q, v[ivi], dt, xa if cont else None)
             FS, checks = stepper.F, stepper.checks
+            FS[...] = 0.0
     fs_tau = None  # the efforts last written into FS
     dist_rows = None  # stage disturbances of the current DIST_CHUNK block (compiled path)
     lie_blocks = lie_group_blocks(m)
@@ -586,7 +590,11 @@ def simulate(
                     failure = _residual_too_large(t, RES[k], residual_tol)
                     break
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
-                if disturbance is not None:
+                if cont:  # the model's efforts are computed in the step's stages; F: the disturbance
+                    if disturbance is not None:
+                        FS[...] = dd
+                    stepper.command[...] = command
+                elif disturbance is not None:
                     np.add(dd, tau_a, out=FS)
                 elif tau_a is not fs_tau:  # (the held efforts are a new array whenever they change)
                     FS[...] = tau_a
@@ -596,6 +604,12 @@ def simulate(
                 q[...] = qn
                 v[...] = vn
                 res, viol = checks.tolist()
+                if cont:  # the states of the step, brought inside their bounds (in place: the next step reads them)
+                    xn = stepper.xa()
+                    xa = actuation.project(t, h, xn)
+                    if xa is not xn:
+                        xn[...] = xa
+                        xa = xn
             elif integrator == "rk4":
                 RES[k] = res
                 if res > residual_tol:

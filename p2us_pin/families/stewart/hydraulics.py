@@ -35,7 +35,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ...core.actuation import Actuation
+from ...core.actuation import Actuation, SymbolicActuation
 
 LPM = 1e-3 / 60.0  # one litre per minute [m^3/s]
 
@@ -117,6 +117,20 @@ class EndStops:
         sg = np.sign(y)
         return np.where(pen > 0, -sg * np.maximum(0.0, self.k * pen + self.c * sg * yd), 0.0)
 
+    def params(self) -> np.ndarray:
+        """(y_s [m], k [N/m], c [N s/m]): the parameters of :meth:`symbolic`."""
+        return np.array([self.ys, self.k, self.c])
+
+    @staticmethod
+    def symbolic(y, yd, p):
+        """:meth:`force` as CasADi expressions, p = :meth:`params` (symbols)."""
+        import casadi as ca
+
+        ys, k, c = p[0], p[1], p[2]
+        pen = ca.fabs(y) - ys
+        sg = ca.sign(y)
+        return ca.if_else(pen > 0, -sg * ca.fmax(0.0, k * pen + c * sg * yd), 0.0)
+
 
 class _LegActuation(Actuation):
     """Shared part: the plant's leg coordinates and the end stops."""
@@ -150,6 +164,17 @@ class IdealLegActuation(_LegActuation):
 
     def rate(self, t, q, v, xa, u):
         return xa
+
+    def symbolic(self, robot) -> SymbolicActuation:
+        """F = sat(u) + end stops on the legs (no states), for the compiled step."""
+        self._bind(robot)
+
+        def fn(y, yd, x, u, p):
+            import casadi as ca
+
+            return ca.fmin(ca.fmax(u, -p[0]), p[0]) + self.stops.symbolic(y, yd, p[1:4]), ca.SX(0, 1)
+
+        return SymbolicActuation("stewart.IdealLegActuation|1", 0, self.n, np.r_[self.limit, self.stops.params()], fn)
 
     def events(self) -> dict:
         return {}
@@ -210,6 +235,31 @@ class HydraulicActuation(_LegActuation):
         dP = (beta / (self._cV + self._sV * y)) * flow
         # (np.minimum(np.maximum(.)): np.clip's value without its Python wrapper, at every RK4 stage)
         return np.concatenate([(np.minimum(np.maximum(u, -1.0), 1.0) - xv) / tau, dP.ravel()])
+
+    def symbolic(self, robot) -> SymbolicActuation:
+        """:meth:`rate` and :meth:`force` as expressions (the same operations), for the compiled step;
+        the parameters: the entries of ``_c`` then the end stops'."""
+        self._bind(robot)
+        n = self.n
+
+        def fn(y, yd, x, u, p):
+            import casadi as ca
+
+            Ps, Pr, beta, A1, A2, Kq, CL, pt, tau, b, Vd, hs = (p[i] for i in range(12))
+            xv, P1, P2 = x[:n], x[n:2 * n], x[2 * n:]
+            pos = xv >= 0.0
+            dA = ca.if_else(pos, Ps - P1, P1 - Pr)  # the lands' drops: P -> A, B -> T or A -> T, P -> B
+            dB = ca.if_else(pos, P2 - Pr, Ps - P2)
+            QA = (Kq * xv) * (dA / ca.sqrt(ca.sqrt(dA * dA + pt * pt)))
+            QB = (Kq * xv) * (dB / ca.sqrt(ca.sqrt(dB * dB + pt * pt)))
+            QL = CL * (P1 - P2)
+            dP1 = (beta / ((Vd + A1 * hs) + A1 * y)) * (QA - QL - A1 * yd)
+            dP2 = (beta / ((Vd + A2 * hs) - A2 * y)) * (QL - QB + A2 * yd)
+            force = A1 * P1 - A2 * P2 - b * yd + self.stops.symbolic(y, yd, p[12:15])
+            return force, ca.vertcat((ca.fmin(ca.fmax(u, -1.0), 1.0) - xv) / tau, dP1, dP2)
+
+        return SymbolicActuation("stewart.HydraulicActuation|1", 3 * n, n,
+                                 np.r_[np.asarray(self._c, float), self.stops.params()], fn)
 
     def force(self, t, q, v, xa, u):
         n = self.n

@@ -113,10 +113,13 @@ class StewartTrackingKind(ScenarioKind):
         q0 = plant.assemble(np.asarray(r0.qa, float))
         v0 = plant.velocity_from_actuated(q0, np.asarray(r0.va, float))
         s = cfg.simulation
+        if s.backend == "compiled":  # plant and controller model (each keeps its inertias)
+            for rb in (plant, nominal):
+                rb.set_backend("compiled")
         try:
             log = simulate(plant, ctrl, s.duration, s.dt, q0, v0, control_dt=s.control_dt, nominal=nominal,
                            reference=ref_fn, actuation=act, integrator=s.integrator, progress=progress,
-                           label=spec.label)
+                           label=spec.label, backend=s.backend)
             failure = None
         except SimulationDiverged as exc:
             log, failure = exc.log, f"{spec.label}: {exc}"

@@ -1,0 +1,140 @@
+"""Continuous actuation models inside the compiled step: hydraulic legs (spool, chamber pressures) and
+ideal legs with end-stop cushions on the Stewart platform, integrated in the generated RK4 stages
+with the mechanics, against the interpreted RK4 step (which evaluates the same model in Python)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import p2us_pin as pp
+from p2us_pin.controllers.base import Controller
+from p2us_pin.controllers.pid import PD
+from p2us_pin.controllers.valve_force_loop import ValveForceLoop
+from p2us_pin.core.actuation import Actuation
+from p2us_pin.core.compiled import find_compiler, model_key
+from p2us_pin.core.simulate import Reference, simulate
+from p2us_pin.families.stewart.hydraulics import EndStops, HydraulicActuation, HydraulicParams, IdealLegActuation
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+
+HP = HydraulicParams()
+
+
+class ConstantCommand(Controller):
+    name = "constant"
+    consumes = "none"
+
+    def __init__(self, u, commands):
+        super().__init__()
+        self.u = np.asarray(u, float)
+        self.commands = commands
+
+    def compute(self, t, dt, state, terms, ref):
+        return self.u
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return pp.load_robot("stewart")
+
+
+def _both(robot, make, duration, q0, v0, **kw):
+    """(interpreted log, compiled log, the two actuation objects) of the same run."""
+    out = []
+    for backend in ("interpreted", "compiled"):
+        ctrl, act = make()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the compiled step must not fall back
+            log = simulate(robot, ctrl, duration, 1e-3, q0, v0, actuation=act, backend=backend, **kw)
+        assert log.meta["backend"] == backend
+        out += [log, act]
+    return out
+
+
+def test_hydraulic_force_loop_run_matches_the_interpreted_step(robot):
+    """PD + gravity through the valve force loop tracking a heave motion: legs to 1e-10 m, pressures to
+    1e-9 relative, commands and efforts to round-off of the same law; the loops stay closed."""
+    amp, w = 0.01, 2 * np.pi * 2.0
+    x0 = robot.task_position(robot.q_home)
+
+    def ref(t):
+        x = x0.copy()
+        x[2] += amp * np.sin(w * t) ** 2
+        return Reference(robot.inverse_kinematics(x), np.zeros(6), np.zeros(6), x)
+
+    def make():
+        ctrl = ValveForceLoop(PD({"kp": 5e5, "kd": 3e4, "gravity": 1.0}, 6), HP.record(), 200.0, True, 2e-3,
+                              HP.spool_tau)
+        return ctrl, HydraulicActuation(HP)
+
+    a, _, b, _ = _both(robot, make, 0.3, robot.assemble(np.zeros(6)), np.zeros(robot.nv), control_dt=2e-3,
+                       reference=ref)
+    assert np.abs(a.qa - b.qa).max() < 1e-10
+    assert np.abs(a.xa - b.xa).max() / HP.supply_pressure < 1e-9
+    assert np.abs(a.tau - b.tau).max() < 1e-4  # [N], of forces ~1e4 N
+    assert np.abs(a.command - b.command).max() < 1e-8
+    assert b.residual.max() < 1e-12
+    assert np.abs(b.qa - b.qa[0]).max() > 1e-3  # (it moved)
+
+
+def test_clamped_pressures_are_projected_and_counted_on_the_compiled_step(robot):
+    """The platform dropping at 1.5 m/s onto closed valves: the compiled step's pressures are clamped to
+    [return, supply] after every step, the same chambers counted as on the interpreted step."""
+    q = robot.q_home
+    J = robot.reduced_terms(q, np.zeros(robot.nv)).J
+    v0 = robot.velocity_from_actuated(q, np.linalg.solve(J, np.array([0.0, 0.0, -1.5, 0.0, 0.0, 0.0])))
+    a, act_a, b, act_b = _both(robot, lambda: (ConstantCommand(np.zeros(6), "valve"), HydraulicActuation(HP)),
+                               0.1, q, v0)
+    P = b.xa[:, 6:]
+    assert P.min() >= HP.return_pressure and P.max() <= HP.supply_pressure
+    ea, eb = act_a.events(), act_b.events()
+    assert (np.array(eb["relief_s"])[:, 0] > 0).all() and (np.array(eb["cavitation_s"])[:, 1] > 0).all()
+    assert np.allclose(ea["relief_s"], eb["relief_s"], atol=2e-3) and np.allclose(ea["cavitation_s"],
+                                                                                  eb["cavitation_s"], atol=2e-3)
+    assert eb["steps"] == len(b.t) - 1
+    assert np.abs(a.qa - b.qa).max() < 1e-8
+
+
+def test_end_stop_cushions_act_inside_the_compiled_stages(robot):
+    """Ideal leg forces pushing every leg outwards: the legs run into their cushions (|y| beyond the
+    stop, inside the stroke) and both steps give the same motion."""
+    stops = EndStops(HP.end_stop, HP.end_stop_stiffness, HP.end_stop_damping)
+    make = lambda: (ConstantCommand(np.full(6, 4e4), "effort"), IdealLegActuation(5e4, stops))  # noqa: E731
+    a, _, b, _ = _both(robot, make, 0.6, robot.q_home, np.zeros(robot.nv))
+    assert HP.end_stop < np.abs(b.qa).max() < 0.35
+    assert np.abs(a.qa - b.qa).max() < 1e-7
+
+
+class _OpaqueModel(Actuation):
+    """A continuous model without a symbolic form (a first-order lag of the efforts)."""
+
+    continuous = True
+
+    def initial_state(self, robot, q, v):
+        return np.zeros(robot.na)
+
+    def force(self, t, q, v, xa, u):
+        return xa
+
+    def rate(self, t, q, v, xa, u):
+        return (np.asarray(u, float) - xa) / 0.01
+
+
+def test_continuous_model_without_symbolic_form_warns_and_runs_interpreted(robot):
+    with pytest.warns(RuntimeWarning, match="without a symbolic form"):
+        log = simulate(robot, ConstantCommand(np.zeros(6), "effort"), 0.01, 1e-3, robot.q_home, np.zeros(robot.nv),
+                       actuation=_OpaqueModel(), backend="compiled")
+    assert log.meta["backend"] == "interpreted"
+
+
+def test_the_actuation_structure_is_part_of_the_cache_key(robot):
+    hyd = HydraulicActuation(HP).symbolic(robot)
+    ideal = IdealLegActuation(5e4, EndStops(0.33, 2e7, 1e5)).symbolic(robot)
+    keys = {model_key(robot, 1), model_key(robot, 1, hyd.key), model_key(robot, 1, ideal.key)}
+    assert len(keys) == 3
+    # parameters are inputs, not part of the key
+    other = HydraulicActuation(HydraulicParams(supply_pressure=25e6)).symbolic(robot)
+    assert other.key == hyd.key and not np.array_equal(other.params, hyd.params)
