@@ -116,3 +116,15 @@ def test_stewart_closed_form_matches_leg_length_formula():
     for x in _poses(robot, 50, rng):
         legs = np.linalg.norm(P @ _rot(x[3:]).T + x[:3] - B, axis=1)
         np.testing.assert_allclose(robot.inverse_kinematics(x), legs - L0, rtol=0, atol=1e-11)
+
+
+def test_rpy_matrices_equal_pinocchio_rpy_to_matrix():
+    """The batched roll-pitch-yaw matrices of the closed-form IK (Rz Ry Rx) are Pinocchio's, pose by pose."""
+    import pinocchio as pin
+
+    from p2us_pin.core.limbs import rpy_matrices
+
+    X = np.random.default_rng(3).uniform(-3.2, 3.2, (40, 3))
+    R = rpy_matrices(X)
+    for x, r in zip(X, R):
+        assert np.abs(r - pin.rpy.rpyToMatrix(x)).max() < 1e-14

@@ -34,6 +34,18 @@ def _axis(jm) -> np.ndarray:
     return np.eye(3)["XYZ".index(sn[-1])]
 
 
+def rpy_matrices(rpy: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of roll-pitch-yaw angles (N, 3) [rad], R = Rz(yaw) Ry(pitch) Rx(roll)
+    (Pinocchio's ``rpy.rpyToMatrix``, for many poses at once)."""
+    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    R = np.empty((len(rpy), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sp, cp * sr, cp * cr
+    return R
+
+
 @dataclass
 class _Limb:
     kind: str  # "slider" | "leg"
@@ -141,11 +153,7 @@ class LimbIK:
         Cp = np.array([lb.c_platform for lb in self.limbs])  # (na, 3)
         if self.robot.task_type == "position":
             return X[:, None, :3] + (Cp @ self.R0.T)[None]
-        out = np.empty((len(X), len(self.limbs), 3))
-        for n, x in enumerate(X):
-            R = pin.rpy.rpyToMatrix(x[3:])
-            out[n] = x[:3] + Cp @ R.T
-        return out
+        return X[:, None, :3] + np.einsum("nij,kj->nki", rpy_matrices(X[:, 3:6]), Cp)
 
     def inverse_kinematics_batch(self, X: np.ndarray) -> np.ndarray:
         """Actuated coordinates (N, na) for task poses X (N, nx); NaN where a limb cannot reach."""
