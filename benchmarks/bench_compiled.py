@@ -18,8 +18,10 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 * ``abs_maneuver`` (p2us only): the 10 s maneuver-1 run with ABS at 1 kHz on the 30 %-uncertain plant
   (plant + controller model), interpreted and compiled, wall seconds of ``run_comparison``;
 * ``stewart_maneuver`` (stewart only): the 10 s run of configs/stewart_sine.toml (Type II, heavy plant, 1 kHz)
-  with rigid legs (efforts saturated at the force limit, held over each step) interpreted and compiled, and
-  with the hydraulic legs (interpreted: their pressures ride in the RK4 stages), wall seconds of ``simulate``;
+  with the config's two actuation modes, ideal legs (saturated forces and end-stop cushions, evaluated at
+  every RK4 stage) and hydraulic legs (spools and chamber pressures riding in the RK4 stages, the valve
+  force loop), each interpreted and compiled (the actuator model inside the generated step), wall
+  seconds of ``simulate``;
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
   seconds (``compiled.batch_stepper``: the generated rollout plant by plant, 64 steps per C call,
   one library, per-plant inertias, one thread), against
@@ -30,7 +32,7 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
   least affected by the shared machine's slow spells).
 
 Targets: compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s, 10 s
-Stewart run (rigid legs, compiled) <= 1 s.
+Stewart run (each actuation mode, compiled) <= 1 s.
 The machine is shared: compare only numbers of the same run.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_compiled.py [--robots p2us stewart] [--duration 2]``.
@@ -225,9 +227,8 @@ def abs_maneuver(duration):
 
 def stewart_maneuver(duration, label="Type II"):
     """The 10 s run of configs/stewart_sine.toml (heavy plant, ``label``'s law at 1 kHz, nominal model for the
-    design): rigid legs (``JointEffort`` saturated at the config's force limit, held over each step) on
-    both backends, and the hydraulic legs (continuous actuator states: the interpreted RK4 step)."""
-    from p2us_pin.core.actuation import JointEffort
+    design) in each actuation mode of the config (ideal legs with end stops, hydraulic legs) on both
+    backends (compiled: plant and controller model, as ``[simulation] backend = "compiled"`` runs them)."""
     from p2us_pin.core.config.loader import load_config
     from p2us_pin.core.simulate import simulate
     from p2us_pin.families.stewart import build
@@ -239,23 +240,26 @@ def stewart_maneuver(duration, label="Type II"):
     designs, _ = build.designs(cfg, nominal, ref)
     i = next(k for k, c in enumerate(cfg.controllers) if c.display == label)
     out = {}
-    for case, mode, backend in (("rigid", "ideal", "interpreted"), ("rigid", "ideal", "compiled"),
-                                ("hydraulic", "hydraulic", "interpreted")):
-        plant = build.plant(cfg, nominal, cfg.plants[0])
-        if case == "rigid":
-            act, hp = JointEffort(cfg.actuation.force_limit), None
-        else:
+    for mode in ("ideal", "hydraulic"):
+        for backend in ("interpreted", "compiled"):
+            nominal = build.nominal_robot(cfg)
+            plant = build.plant(cfg, nominal, cfg.plants[0])
+            if backend == "compiled":
+                nominal.set_backend("compiled")
+                plant.set_backend("compiled")
             act, hp = build.actuation(cfg, mode, build.half_stroke(nominal))
-        ctrl = build.controller(cfg, mode, cfg.controllers[i], i, nominal.na, designs.get(i), hp)
-        r0 = ref(0.0)
-        q0 = plant.assemble(r0.qa)
-        v0 = plant.velocity_from_actuated(q0, r0.va)
-        t0 = time.perf_counter()
-        log = simulate(plant, ctrl, duration, cfg.simulation.dt, q0, v0, control_dt=cfg.simulation.control_dt,
-                       nominal=nominal, reference=ref, actuation=act, backend=backend)
-        wall = time.perf_counter() - t0
-        out[f"{case}_{backend}"] = {"wall_s": wall, "loop_wall_s": log.wall_s, "backend": log.meta["backend"],
-                                    "leg_rms_mm": 1e3 * float(np.sqrt(np.mean((log.qa - log.qa_ref) ** 2)))}
+            ctrl = build.controller(cfg, mode, cfg.controllers[i], i, nominal.na, designs.get(i), hp)
+            if backend == "compiled":  # (built or loaded before the clock starts, as the other rows)
+                C.compiled_for(plant, actuation=act.symbolic(plant))
+            r0 = ref(0.0)
+            q0 = plant.assemble(r0.qa)
+            v0 = plant.velocity_from_actuated(q0, r0.va)
+            t0 = time.perf_counter()
+            log = simulate(plant, ctrl, duration, cfg.simulation.dt, q0, v0, control_dt=cfg.simulation.control_dt,
+                           nominal=nominal, reference=ref, actuation=act, backend=backend)
+            wall = time.perf_counter() - t0
+            out[f"{mode}_{backend}"] = {"wall_s": wall, "loop_wall_s": log.wall_s, "backend": log.meta["backend"],
+                                        "leg_rms_mm": 1e3 * float(np.sqrt(np.mean((log.qa - log.qa_ref) ** 2)))}
     return out
 
 
@@ -415,7 +419,7 @@ def main(argv=None):
             r = stewart_maneuver(a.abs_duration)
             emit({"robot": name, "row": "stewart_maneuver", "controller": "Type II", "sim_s": a.abs_duration,
                   **{f"{k}_{kk}": vv for k, v in r.items() for kk, vv in v.items()},
-                  "target_s": 1.0, "met": r["rigid_compiled"]["wall_s"] <= 1.0})
+                  "target_s": 1.0, "met": max(r["ideal_compiled"]["wall_s"], r["hydraulic_compiled"]["wall_s"]) <= 1.0})
         emit({"robot": name, "row": "paired", **paired_steps(name, 500, a.rounds)})
         if a.batch:
             emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s, rounds=max(1, a.rounds // 2))})
@@ -438,9 +442,10 @@ def main(argv=None):
             print(f"{r['robot']:8} {'abs 10 s':14} {'interp / compiled':22} {r['interpreted_wall_s']:.2f} s / "
                   f"{r['compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'})")
         elif r["row"] == "stewart_maneuver":
-            print(f"{r['robot']:8} {'stewart 10 s':14} {'rigid interp / comp':22} {r['rigid_interpreted_wall_s']:.2f} s / "
-                  f"{r['rigid_compiled_wall_s']:.2f} s (target 1 s: {'met' if r['met'] else 'NOT met'}); hydraulic "
-                  f"{r['hydraulic_interpreted_wall_s']:.2f} s")
+            print(f"{r['robot']:8} {'stewart 10 s':14} {'interp / compiled':22} ideal legs "
+                  f"{r['ideal_interpreted_wall_s']:.2f} s / {r['ideal_compiled_wall_s']:.2f} s, hydraulic "
+                  f"{r['hydraulic_interpreted_wall_s']:.2f} s / {r['hydraulic_compiled_wall_s']:.2f} s "
+                  f"(target 1 s: {'met' if r['met'] else 'NOT met'})")
         elif r["row"] == "batch":
             print(f"{r['robot']:8} {'batch':14} {str(r['plants']) + ' plants':26} ours {r['ours_sim_s_per_wall_s']:.1f}"
                   f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s (ours / MuJoCo per round "
