@@ -62,8 +62,9 @@ CODE_VERSION = "8"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
-#: -O2 -march=native: ~20 % faster than -O1 here, compile ~1.5x longer
-CFLAGS = ("-O2", "-march=native", "-shared", "-fPIC")
+#: -O3 -march=native: 5-10 % faster steps than -O2 here (alternated rounds), the same compile time;
+#: -O2 ~20 % faster than -O1, compile ~1.5x longer
+CFLAGS = ("-O3", "-march=native", "-shared", "-fPIC")
 
 
 def _cpu() -> str:
