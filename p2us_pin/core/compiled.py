@@ -25,8 +25,7 @@ Two functions are compiled:
     iterations on the loop residual (independent coordinates fixed) from that expansion, and
     ``v+ = S u+``. ``F`` (3 x na, row-major): actuator efforts at t, t + h/2 and t + h (held
     efforts plus a time-only disturbance); ``k``, ``rest``: linear springs on the actuated joints;
-    ``residual``: the largest loop residual [m] the last Newton iteration started from (q+ is one
-    iteration closer, about its square: a bound of q+'s; NaN if q+ or v+ is not finite);
+    ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
     ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
 ``rollout(q, u, F, k, rest, h, p, lo, hi) -> (Q, V, U, checks)``
@@ -59,7 +58,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "15"
+CODE_VERSION = "16"
 #: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
 ROLLOUT_STEPS = 64
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
@@ -346,12 +345,11 @@ class CompiledDynamics:
     def step(self, q, u, F, h, out=None, xa=None, command=None):
         """One RK4 step from (q, u) with stage efforts F (3, na): (q+, v+, residual, limit violation).
 
-        ``residual``: the largest loop residual [m] before the last Newton iteration (a bound of q+'s),
-        NaN if q+ or v+ is not finite; ``limit violation`` > 0 when an actuated joint is outside the
-        bounds of :meth:`set_limits`. ``out``: (q+, v+) arrays to write into (else internal buffers,
-        overwritten by the next call). With a continuous actuation model: its states ``xa`` and held
-        ``command`` (the states after the step: :attr:`_sxn`; F then holds the efforts added to the
-        model's, e.g. a disturbance)."""
+        ``residual``: the largest loop residual of q+ [m], NaN if q+ or v+ is not finite; ``limit
+        violation`` > 0 when an actuated joint is outside the bounds of :meth:`set_limits`. ``out``:
+        (q+, v+) arrays to write into (else internal buffers, overwritten by the next call). With a
+        continuous actuation model: its states ``xa`` and held ``command`` (the states after the step:
+        :attr:`_sxn`; F then holds the efforts added to the model's, e.g. a disturbance)."""
         self._sq[:] = q
         self._su[:] = u
         self._sF[:] = F
@@ -428,7 +426,7 @@ class Stepper:
 class Rollout:
     """``ROLLOUT_STEPS`` compiled steps per call (the generated ``rollout``), reading (q, u) and the
     per-step stage efforts :attr:`F` (steps, 3, na) and writing one row per step into :attr:`Q`,
-    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step, a bound of its q+'s, limit violation]).
+    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step's q+, limit violation]).
     :meth:`bind` points the inputs and results at other arrays (e.g. rows of a simulation log: no
     copies); springs, h, inertias and limits are those of the :class:`CompiledDynamics`."""
 
@@ -471,7 +469,7 @@ class BatchStep:
         self.params = np.array(params, float).reshape(n, -1)
         self.lo, self.hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
         self.q_next, self.v_next, self.u_next = np.zeros((n, nq)), np.zeros((n, nv)), np.zeros((n, ni))
-        self.checks = np.zeros((n, 2))  # per plant: [loop residual (bound of q+'s), limit violation]
+        self.checks = np.zeros((n, 2))  # per plant: [loop residual of q+, limit violation]
         self._buf, self._call = f.buffer()
         for i, a in enumerate((self.q, self.u, self.F, self.k, self.rest, self.h, self.params, self.lo, self.hi)):
             self._buf.set_arg(i, memoryview(a))
@@ -485,7 +483,7 @@ class BatchStep:
 
     @property
     def residual(self) -> np.ndarray:
-        """Loop residual [m] of every plant's last step, a bound of its q+'s (NaN: not finite)."""
+        """Loop residual [m] of every plant's last q+ (NaN: not finite)."""
         return self.checks[:, 0]
 
     @property
@@ -881,9 +879,9 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
         else:
             dv[vd] = -fac.solve(rr)
         qq = T.integrate(qq, dv)
-    # the residual the last iteration started from: q+ is one Newton iteration closer (about its
-    # square), so it bounds q+'s, and costs no forward kinematics of q+
-    res = rr
+    R, t, _ = T.kinematics(qq)
+    res = ca.vertcat(*[T.point(R, t, e2.joint, e2.placement.translation)
+                       - T.point(R, t, e1.joint, e1.placement.translation) for e1, e2 in ends])
     # residual, made NaN by any non-finite entry of q+ or v+ (0 * inf = NaN): one scalar to check
     guard = ca.mmax(ca.fabs(res)) + 0.0 * (ca.sum1(qq) + ca.sum1(vf))
     f_final = ca.Function("newton_f", [qk, qa0, *us4, *ud4, Sdr, ac, hh],
