@@ -443,11 +443,18 @@ class Rollout:
         """Read (q (nq,), u (ni,), F (steps, 3, na)), write (Q (steps, nq), V (steps, nv), U (steps, ni),
         checks (steps, 2)); every array C-contiguous float64 of exactly these sizes (rows of a larger
         C-contiguous array are)."""
+        old = getattr(self, "F", None), getattr(self, "checks", None)
         self.q, self.u, self.F, self.Q, self.V, self.U, self.checks = q, u, F, Q, V, U, checks
-        for i, a in enumerate((q, u, F)):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((Q, V, U, checks)):
-            self._buf.set_res(i, memoryview(a))
+        buf = self._buf
+        buf.set_arg(0, memoryview(q))
+        buf.set_arg(1, memoryview(u))
+        if F is not old[0]:  # (the same arrays again: already bound)
+            buf.set_arg(2, memoryview(F))
+        buf.set_res(0, memoryview(Q))
+        buf.set_res(1, memoryview(V))
+        buf.set_res(2, memoryview(U))
+        if checks is not old[1]:
+            buf.set_res(3, memoryview(checks))
 
     def __call__(self) -> None:
         self._call()

@@ -201,6 +201,13 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
             ro()
             Q[k + 1:k + m + 1], V[k + 1:k + m + 1], U[k + 1:k + m + 1] = QS[:m], VS[:m], US[:m]
         r, viol = CH[:m, 0], CH[:m, 1]
+        worst_r, worst_v = CH[:m].max(axis=0).tolist()  # (NaN if any residual is NaN: then not <= tol)
+        if worst_r <= residual_tol and (worst_v <= 0.0 or not has_limits):  # the common case: every step passes
+            RES[k + 1:k + m + 1] = r
+            k += m
+            if bar is not None:
+                bar.update(m)
+            continue
         bad = (r != r) | (r > residual_tol)
         if has_limits:
             bad |= viol > 0.0
