@@ -9,7 +9,7 @@ inputs of the compiled functions, not constants, so a plant and its nominal mode
 share one library. Without a C compiler (or on an unsupported model) :func:`compiled_for` warns
 in one line and returns None: the interpreted path is used.
 
-Two functions are compiled:
+Three functions are compiled:
 
 ``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J, Jdot, singular)``
     the reduced terms of :meth:`Robot.reduced_terms` (``J``, ``Jdot``: the task Jacobian in the
@@ -33,6 +33,12 @@ Two functions are compiled:
     ``F`` (ROLLOUT_STEPS, 3, na) the stage efforts of every step, the results one row per step (Q
     (steps, nq), V (steps, nv), U (steps, ni), checks (steps, 2)): passive or open-loop simulations and
     batches of plants run without a Python call per step (:class:`Rollout`).
+
+With a continuous actuation model given as expressions (:class:`~p2us_pin.core.actuation.SymbolicActuation`),
+a library of its own holds ``step(q, u, F, k, rest, h, p, lo, hi, xa, cmd, ap) -> (q+, v+, u+,
+checks, xa+)``: the model's states ride in the same RK4 stages as ``(q_i, u)``, its force at each
+stage added to ``F`` (which then holds a disturbance only); no ``terms`` (the controller's model uses
+the plain library) and no ``rollout``.
 
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
