@@ -13,8 +13,8 @@ import p2us_pin as pp
 from p2us_pin.controllers.base import Controller
 from p2us_pin.controllers.pid import PD
 from p2us_pin.controllers.valve_force_loop import ValveForceLoop
-from p2us_pin.core.actuation import Actuation
-from p2us_pin.core.compiled import find_compiler, model_key
+from p2us_pin.core.actuation import Actuation, SymbolicActuation
+from p2us_pin.core.compiled import actuation_key, find_compiler, model_key
 from p2us_pin.core.simulate import Reference, simulate
 from p2us_pin.families.stewart.hydraulics import EndStops, HydraulicActuation, HydraulicParams, IdealLegActuation
 
@@ -92,8 +92,7 @@ def test_clamped_pressures_are_projected_and_counted_on_the_compiled_step(robot)
     assert P.min() >= HP.return_pressure and P.max() <= HP.supply_pressure
     ea, eb = act_a.events(), act_b.events()
     assert (np.array(eb["relief_s"])[:, 0] > 0).all() and (np.array(eb["cavitation_s"])[:, 1] > 0).all()
-    assert np.allclose(ea["relief_s"], eb["relief_s"], atol=2e-3) and np.allclose(ea["cavitation_s"],
-                                                                                  eb["cavitation_s"], atol=2e-3)
+    assert ea == eb  # the same chambers clamped for the same number of steps
     assert eb["steps"] == len(b.t) - 1
     assert np.abs(a.qa - b.qa).max() < 1e-8
 
@@ -130,11 +129,76 @@ def test_continuous_model_without_symbolic_form_warns_and_runs_interpreted(robot
     assert log.meta["backend"] == "interpreted"
 
 
-def test_the_actuation_structure_is_part_of_the_cache_key(robot):
+def test_a_time_only_disturbance_rides_with_the_actuator_states(robot):
+    """Hydraulic legs on closed valves under a time-only sinusoidal disturbance of the leg forces: both
+    steps give the same motion and pressures (the disturbance at the stage times, added to the model's
+    force in the generated stages)."""
+    from p2us_pin.core.disturbances import SinusoidalDisturbance
+
+    dist = SinusoidalDisturbance(np.full(6, 2e3), np.full(6, 2 * np.pi * 3.0), na=6)
+    a, _, b, _ = _both(robot, lambda: (ConstantCommand(np.zeros(6), "valve"), HydraulicActuation(HP)), 0.2,
+                       robot.q_home, np.zeros(robot.nv), disturbance=dist)
+    assert np.abs(a.disturbance).max() > 1e3 and np.array_equal(a.disturbance, b.disturbance)
+    assert np.abs(a.qa - b.qa).max() < 1e-10
+    assert np.abs(a.xa - b.xa).max() / HP.supply_pressure < 1e-9
+
+
+def test_the_actuation_expressions_are_part_of_the_cache_key(robot):
+    """The key of an actuated library hashes the model's expressions, not only its label: a model edited
+    without a new label gets a new library; other parameter values keep the library."""
     hyd = HydraulicActuation(HP).symbolic(robot)
     ideal = IdealLegActuation(5e4, EndStops(0.33, 2e7, 1e5)).symbolic(robot)
-    keys = {model_key(robot, 1), model_key(robot, 1, hyd.key), model_key(robot, 1, ideal.key)}
+    keys = {model_key(robot, 1), model_key(robot, 1, actuation_key(hyd, 6)), model_key(robot, 1, actuation_key(ideal, 6))}
     assert len(keys) == 3
-    # parameters are inputs, not part of the key
+    flipped = SymbolicActuation(hyd.key, hyd.n_states, hyd.n_commands, hyd.params,
+                                lambda y, yd, x, u, p: (lambda f, r: (-f, r))(*hyd.fn(y, yd, x, u, p)))
+    assert actuation_key(flipped, 6) != actuation_key(hyd, 6)
     other = HydraulicActuation(HydraulicParams(supply_pressure=25e6)).symbolic(robot)
-    assert other.key == hyd.key and not np.array_equal(other.params, hyd.params)
+    assert actuation_key(other, 6) == actuation_key(hyd, 6) and not np.array_equal(other.params, hyd.params)
+
+
+def test_an_actuated_library_refuses_a_step_without_states_and_has_no_rollout(robot):
+    from p2us_pin.core.compiled import compiled_for
+
+    bd = compiled_for(robot, actuation=HydraulicActuation(HP).symbolic(robot))
+    with pytest.raises(ValueError, match="pass xa and command"):
+        bd.step(robot.q_home, np.zeros(6), np.zeros((3, 6)), 1e-3)
+    with pytest.raises(RuntimeError, match="no rollout"):
+        bd.cd.rollout()
+    with pytest.raises(RuntimeError, match="plain library"):
+        bd.reduced_terms(robot.q_home, np.zeros(robot.nv))
+
+
+def test_a_symbolic_form_of_the_wrong_size_is_refused_in_one_line(robot):
+    class Wrong(HydraulicActuation):
+        def symbolic(self, robot):
+            s = super().symbolic(robot)
+            return SymbolicActuation(s.key, s.n_states - 1, s.n_commands, s.params, s.fn)
+
+    with pytest.raises(ValueError, match="symbolic form has 17 states"):
+        simulate(robot, ConstantCommand(np.zeros(6), "valve"), 0.01, 1e-3, robot.q_home, np.zeros(robot.nv),
+                 actuation=Wrong(HP), backend="compiled")
+
+
+def test_the_stewart_kind_runs_the_backend_of_its_config(tmp_path):
+    """``[simulation] backend`` of a stewart_tracking scenario is the backend its runs use (both actuation
+    modes), and the two backends give the same metrics."""
+    import json
+
+    from p2us_pin.cli import main
+    from test_stewart_kind import _write
+
+    def backends(obj):
+        if isinstance(obj, dict):
+            return [v for k, v in obj.items() if k == "backend"] + [b for v in obj.values() for b in backends(v)]
+        return [b for v in obj for b in backends(v)] if isinstance(obj, list) else []
+
+    m = {}
+    for backend in ("interpreted", "compiled"):
+        p = _write(tmp_path, name=f"{backend}.toml", duration=f'0.3\nbackend = "{backend}"')
+        assert main(["run", str(p), "--out", str(tmp_path / backend), "--quiet"]) == 0
+        m[backend] = json.loads((tmp_path / backend / "metrics.json").read_text())
+        found = backends(m[backend]["runs"])
+        assert len(found) == 4 and set(found) == {backend}
+    for name, c in m["compiled"]["controllers"].items():
+        assert c["leg_rms"] == pytest.approx(m["interpreted"]["controllers"][name]["leg_rms"], rel=1e-9), name

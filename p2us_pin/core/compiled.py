@@ -145,6 +145,21 @@ def _joint_of_v(model, iv: int) -> int:
     raise IndexError(iv)
 
 
+def actuation_key(actuation: SymbolicActuation | None, na: int) -> str:
+    """The cache-key part of a continuous actuation model: its ``key`` (a label) and a hash of its
+    expressions (``fn`` evaluated on symbols, serialised), so an edited model never loads a library
+    built from its earlier form (``na``: the robot's actuated joints); empty without one."""
+    if actuation is None:
+        return ""
+    import casadi as ca
+
+    syms = [ca.SX.sym("y", na), ca.SX.sym("yd", na), ca.SX.sym("xa", int(actuation.n_states)),
+            ca.SX.sym("u", int(actuation.n_commands)), ca.SX.sym("p", len(actuation.params))]
+    fa, ra = actuation.fn(*syms)
+    f = ca.Function("act", syms, [ca.densify(ca.vec(fa)), ca.densify(ca.vec(ra))])
+    return f"{actuation.key}|{hashlib.sha256(f.serialize().encode()).hexdigest()[:16]}"
+
+
 def model_key(robot, final_newton: int, actuation_key: str = "") -> str:
     """Hash of everything the generated code depends on (not the inertias); ``actuation_key``: the
     structure of a continuous actuation model integrated in the step (:class:`SymbolicActuation`)."""
@@ -185,7 +200,7 @@ class CompiledDynamics:
         import casadi as ca
 
         self.final_newton = int(final_newton)
-        self.actuation_key = "" if actuation is None else actuation.key
+        self.actuation_key = globals()["actuation_key"](actuation, robot.na)
         self.nx = 0 if actuation is None else int(actuation.n_states)
         self.ncmd = 0 if actuation is None else int(actuation.n_commands)
         self.nap = 0 if actuation is None else len(actuation.params)
@@ -301,6 +316,9 @@ class CompiledDynamics:
     def rollout(self) -> "Rollout":
         """The :class:`Rollout` of this object (springs, h, inertias and limits: this object's arrays);
         one per object, reused (rebind it with :meth:`Rollout.bind`)."""
+        if self._roll is None:
+            raise RuntimeError("this compiled library holds the step with actuator states only: no rollout (a "
+                               "controller is in the loop of such runs)")
         if self._rollout is None:
             self._rollout = Rollout(self)
         return self._rollout
@@ -356,6 +374,8 @@ class CompiledDynamics:
         (q+, v+) arrays to write into (else internal buffers, overwritten by the next call). With a
         continuous actuation model: its states ``xa`` and held ``command`` (the states after the step:
         :attr:`_sxn`; F then holds the efforts added to the model's, e.g. a disturbance)."""
+        if self.actuation_key and (xa is None or command is None):
+            raise ValueError("this compiled step integrates actuator states: pass xa and command")
         self._sq[:] = q
         self._su[:] = u
         self._sF[:] = F
@@ -869,8 +889,8 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     f_eff0 = ca.Function("eff0", [qk, fcol, ks, rests], [efforts(fcol, qk)], opts)
 
     # end point: the RK4 combination, the expansion, then Newton on the loop residual with the
-    # independent coordinates fixed; v = S u at the predictor (it is O(h^3) from the manifold: S differs
-    # from S(q+) by round-off after Newton)
+    # independent coordinates fixed; v+ = S u+ with S at the predictor (O(h^3) from the manifold, so v+
+    # differs from S(q+) u+ by O(h^3) |u+|; v+ is a result only: the next step starts from (q+, u+))
     us4 = [u0] + [ca.SX.sym(f"u{k}", ni) for k in (2, 3, 4)]
     ud4 = [ca.SX.sym(f"ud{k}", ni) for k in (1, 2, 3, 4)]
     dqa = hh / 6 * (us4[0] + 2 * us4[1] + 2 * us4[2] + us4[3])
@@ -1135,7 +1155,7 @@ def compiled_for(robot, final_newton: int = 1, quiet: bool = False, actuation: S
             warnings.warn(f"compiled backend unavailable for '{robot.name}' ({why}): using the interpreted dynamics",
                           RuntimeWarning, stacklevel=2)
         return None
-    key = model_key(robot, final_newton, "" if actuation is None else actuation.key)
+    key = model_key(robot, final_newton, actuation_key(actuation, robot.na))
     cd = _REGISTRY.get(key)
     if cd is None:
         lib = cache_dir() / key / "lib.so"
@@ -1197,9 +1217,9 @@ class BoundDynamics:
     def _B(self, S):
         return None if self._ai else S.T @ self.robot.B
 
-    def step(self, q, u, F, h, out=None):
+    def step(self, q, u, F, h, out=None, xa=None, command=None):
         """:meth:`CompiledDynamics.step` with this robot's inertias (springs and limits: set on ``cd``)."""
-        return self.cd.step(q, u, F, h, out)
+        return self.cd.step(q, u, F, h, out, xa, command)
 
 
 class BlockTerms(ReducedTerms):

@@ -432,6 +432,10 @@ def simulate(
 
         why = None
         sym = actuation.symbolic(robot) if cont else None
+        if sym is not None and (sym.n_states != len(xa) or sym.n_commands != len(command)):
+            raise ValueError(f"actuation model {type(actuation).__name__}: its symbolic form has {sym.n_states} states "
+                             f"and {sym.n_commands} commands, the model {len(xa)} and {len(command)}; make "
+                             "symbolic() match initial_state() and n_commands()")
         if integrator != "rk4":
             why = f"integrator '{integrator}'"
         elif cont and sym is None:

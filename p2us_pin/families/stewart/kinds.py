@@ -115,7 +115,8 @@ class StewartTrackingKind(ScenarioKind):
         s = cfg.simulation
         if s.backend == "compiled":  # plant and controller model (each keeps its inertias)
             for rb in (plant, nominal):
-                rb.set_backend("compiled")
+                if rb.backend != "compiled":
+                    rb.set_backend("compiled")
         try:
             log = simulate(plant, ctrl, s.duration, s.dt, q0, v0, control_dt=s.control_dt, nominal=nominal,
                            reference=ref_fn, actuation=act, integrator=s.integrator, progress=progress,
