@@ -589,8 +589,9 @@ def simulate(
                         dist_rows = _stage_disturbances(disturbance, T[b0:b0 + DIST_CHUNK], h, robot.na)
                         DIST[b0:b0 + DIST_CHUNK] = dist_rows[:, 0]  # (logged per chunk; rows past a failure are cut)
                     dd = dist_rows[j]
-            if k == n:
-                RES[k] = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0
+            if k == n:  # the last state's residual: exact (the compiled step's is that of its q+)
+                RES[k] = res if fast is not None else (float(np.abs(robot.constraint_residual(q)).max())
+                                                        if robot.nh else 0.0)
                 if RES[k] > residual_tol:
                     failure = _residual_too_large(t, RES[k], residual_tol)
                 break
