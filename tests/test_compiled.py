@@ -161,9 +161,8 @@ def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
         log = pp.simulate(p, None, 0.15, 1e-3, q0, v0, spring=spring)
         np.testing.assert_allclose(bs.q[i], log.q[-1], rtol=0, atol=1e-12)
         np.testing.assert_allclose(bs.v_next[i], log.v[-1], rtol=0, atol=1e-12)
-        # (the log's last entry: interpreted; the two runs agree to round-off, not bit for bit, so the
-        # largest residuals may differ by an ulp)
-        assert log.residual[1:-1].max() <= bs.max_residual[i] + 1e-15 and bs.max_residual[i] < 1e-9
+        # (the two runs agree to round-off, not bit for bit, so the largest residuals may differ by an ulp)
+        assert log.residual[1:].max() <= bs.max_residual[i] + 1e-15 and bs.max_residual[i] < 1e-9
     assert np.abs(bs.q[0] - bs.q[1]).max() > 1e-6  # the inertias differ, so do the motions
     with pytest.raises(ValueError, match="compiled backend"):
         C.batch_stepper([pp.load_robot("p2us")])
