@@ -185,7 +185,7 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     dist_rows = None
     k = 0
     QS, VS, US = np.empty((N, robot.nq)), np.empty((N, robot.nv)), np.empty((N, robot.ni))  # (a partial chunk)
-    while k + 1 < n:  # (the last step, k + 1 = n, is left to the loop: the end of the log is its)
+    while k + 1 < n:  # (the last step, k + 1 = n, is left to the loop, which ends the log)
         m = min(N, n - 1 - k)  # steps of this chunk kept (a partial chunk computes N and keeps m)
         if disturbance is not None:
             j = k % DIST_CHUNK
