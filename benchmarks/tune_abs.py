@@ -8,6 +8,10 @@ are rejected by the controller and cost the tuner's PENALTY (infeasible). The pa
 gains are the first harmony of the initial memory; the rest is drawn uniformly (seeded).
 
     PYTHONPATH=. python benchmarks/tune_abs.py [--seed 11] [--horizon 3.0] [--hms 15] [--iterations 105]
+        [--backend compiled|interpreted]
+
+The evaluations run on the compiled backend by default (plant and controller model as generated C:
+the same gains as the interpreted path, about 6x faster; ``--backend interpreted`` for Pinocchio).
 
 Prints one JSON object: settings, wall time, number of evaluations, how many were penalised
 (``infeasible_stability``: rejected by the stability condition; the rest of ``penalised``: diverged
@@ -21,6 +25,7 @@ import json
 import tomllib
 from pathlib import Path
 
+import p2us_pin.api  # noqa: F401  (registers the families: the config's scenario kind)
 from p2us_pin.core.tuning import tune_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,13 +42,17 @@ def main(argv=None) -> dict:
     ap.add_argument("--hms", type=int, default=15, help="harmony memory size")
     ap.add_argument("--iterations", type=int, default=105, help="improvisations (evaluations = hms + iterations)")
     ap.add_argument("--du-weight", type=float, default=1e-4, help="weight of mean|dF/dt| in eq. 52 [s^2 m/N]")
+    ap.add_argument("--backend", choices=("compiled", "interpreted"), default="compiled",
+                    help="dynamics backend of the evaluations")
     a = ap.parse_args(argv)
     with open(a.config, "rb") as f:
         cfg = tomllib.load(f)
+    cfg.setdefault("simulation", {})["backend"] = a.backend
     # the config's "ABS" entry holds Table 2's gains: they are the first harmony of the memory
     out = tune_scenario(cfg, "ABS", bounds=BOUNDS, horizon=a.horizon, seed=a.seed, hms=a.hms,
                         iterations=a.iterations, du_weight=a.du_weight)
-    out.update(config=Path(a.config).name, model=cfg["robot"]["urdf"], uncertainty=cfg["robot"]["uncertainty"],
+    out.update(config=Path(a.config).name, backend=a.backend, model=cfg["robot"]["urdf"],
+               uncertainty=cfg["robot"]["uncertainty"],
                uncertainty_seed=cfg["robot"]["uncertainty_seed"], objective_table2=out["objective_start"])
     print(json.dumps(out))
     return out

@@ -23,6 +23,30 @@ def test_tune_is_seeded_and_improves_on_the_start(tmp_path):
         assert lo <= a["gains"][k] <= hi
 
 
+def test_tuning_on_the_compiled_backend_finds_the_interpreted_gains():
+    """ABS tuned by the same seeded search on both backends: the same evaluations give the same
+    harmonies (objectives equal to 1e-8 relative), so the same gains."""
+    import tomllib
+    import warnings
+
+    from p2us_pin.core.compiled import find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler")
+    with open(bundled_config_path("p2us_maneuver1"), "rb") as f:
+        cfg = tomllib.load(f)
+    out = {}
+    for backend in ("interpreted", "compiled"):
+        c = {**cfg, "simulation": {**cfg.get("simulation", {}), "backend": backend}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # (a fallback to the interpreted path would warn)
+            out[backend] = tune_scenario(c, "ABS", horizon=0.3, seed=3, hms=4, iterations=6)
+    a, b = out["interpreted"], out["compiled"]
+    assert a["gains"] == b["gains"] and a["penalised"] == b["penalised"]
+    assert b["objective"] == pytest.approx(a["objective"], rel=1e-8)
+    assert b["objective"] < b["objective_start"]
+
+
 def test_default_bounds_are_a_decade_around_the_gains():
     b = default_bounds({"kp": 100.0, "kd": 5.0, "tau": 0.01})
     assert b == {"kp": (10.0, 1000.0), "kd": (0.5, 50.0)}
