@@ -14,11 +14,9 @@ from p2us_pin.controllers.base import Controller
 from p2us_pin.controllers.pid import PD
 from p2us_pin.controllers.valve_force_loop import ValveForceLoop
 from p2us_pin.core.actuation import Actuation, SymbolicActuation
-from p2us_pin.core.compiled import actuation_key, find_compiler, model_key
+from p2us_pin.core.compiled import actuation_key, model_key
 from p2us_pin.core.simulate import Reference, simulate
 from p2us_pin.families.stewart.hydraulics import EndStops, HydraulicActuation, HydraulicParams, IdealLegActuation
-
-pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 
 HP = HydraulicParams()
 

@@ -29,10 +29,6 @@ def test_tuning_on_the_compiled_backend_finds_the_interpreted_gains():
     import tomllib
     import warnings
 
-    from p2us_pin.core.compiled import find_compiler
-
-    if find_compiler() is None:
-        pytest.skip("no C compiler")
     with open(bundled_config_path("p2us_maneuver1"), "rb") as f:
         cfg = tomllib.load(f)
     out = {}

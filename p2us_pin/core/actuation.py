@@ -39,11 +39,11 @@ import numpy as np
 class SymbolicActuation:
     """A continuous actuation model as expressions: ``fn(y, yd, xa, u, p) -> (tau_a, xa')`` on CasADi SX
     column vectors (y, yd: actuated positions and velocities (na,), xa: states (n_states,), u: the held
-    command (n_commands,), p: the numeric parameters ``params``), built once per ``key``.
+    command (n_commands,), p: the numeric parameters ``params``).
 
-    ``key`` names the structure of the expressions (the model's class and version: part of the
-    compiled library's cache key); ``params`` are inputs of the generated code (changing them needs no
-    new build)."""
+    ``key`` labels the model (its class and version); the compiled library's cache key holds it with a
+    hash of the expressions ``fn`` builds, so an edited model gets a new library. ``params`` are inputs
+    of the generated code (changing them needs no new build)."""
 
     key: str
     n_states: int

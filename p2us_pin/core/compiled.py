@@ -200,7 +200,7 @@ class CompiledDynamics:
         import casadi as ca
 
         self.final_newton = int(final_newton)
-        self.actuation_key = globals()["actuation_key"](actuation, robot.na)
+        self.actuation_key = actuation_key(actuation, robot.na)
         self.nx = 0 if actuation is None else int(actuation.n_states)
         self.ncmd = 0 if actuation is None else int(actuation.n_commands)
         self.nap = 0 if actuation is None else len(actuation.params)

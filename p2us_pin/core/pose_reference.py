@@ -37,9 +37,8 @@ from . import registry
 from .errors import ConfigError
 from .joint_reference import check_actuated_range
 from .references import PlanResult, ReferenceBase, waypoint_times
-from .trajectory import grid_indices
 from .simulate import Reference
-from .trajectory import TaskTrajectory
+from .trajectory import TaskTrajectory, grid_indices
 
 DAMPING = 1e-6  # lambda of the damped least squares (m or rad): negligible against the arm's singular values
 

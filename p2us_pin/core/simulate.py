@@ -208,26 +208,22 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
             if bar is not None:
                 bar.update(m)
             continue
+        # a step failed: the first one ends the log there, its rows as the loop leaves them
         bad = (r != r) | (r > residual_tol)
         if has_limits:
-            bad |= viol > 0.0
+            bad |= ~(viol <= 0.0)
         RES[k + 1:k + m] = r[:-1]
-        if bad.any():  # the first failing step: the log ends there, its rows as the loop leaves them
-            i = int(np.argmax(bad))
-            kk = k + 1 + i
-            t = float(T[kk])
-            if r[i] != r[i] or (has_limits and viol[i] > 0.0):
-                RES[kk] = 0.0
-                return kk, (_diverged(t, "NaN in the state") if r[i] != r[i] else
-                            _out_of_range(robot, t, Q[kk][iq], lo, hi))
-            if disturbance is not None and kk % DIST_CHUNK == 0:  # (the loop logs the next block there)
-                DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
-            RES[kk] = r[i]
-            return kk, _residual_too_large(t, r[i], residual_tol)
-        RES[k + m] = r[-1]
-        k += m
-        if bar is not None:
-            bar.update(m)
+        i = int(np.argmax(bad))
+        kk = k + 1 + i
+        t = float(T[kk])
+        if r[i] != r[i] or (has_limits and not viol[i] <= 0.0):
+            RES[kk] = 0.0
+            return kk, (_diverged(t, "NaN in the state") if r[i] != r[i] else
+                        _out_of_range(robot, t, Q[kk][iq], lo, hi))
+        if disturbance is not None and kk % DIST_CHUNK == 0:  # (the loop logs the next block there)
+            DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
+        RES[kk] = r[i]
+        return kk, _residual_too_large(t, r[i], residual_tol)
     return k, None
 
 
@@ -275,27 +271,23 @@ def _finalize(robot: Robot, log: SimulationLog, spring: JointSpring | None) -> S
     U = np.empty(n)
     tj, tl = robot.task_joint, robot.task_placement
     fk, ke, pe, oMi = pin.forwardKinematics, pin.computeKineticEnergy, pin.computePotentialEnergy, d.oMi
-    tr = _placement_views(oMi, tj) if n and tl.isIdentity() else None
-    if tr is not None:  # the task frame is the joint's: read its placement in place (no SE3 objects per state)
-        tr, rot = tr
-        rows = []
-        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
-            fk(m, d, qi, vi)  # once for the task frame and both energies
-            K[i] = ke(m, d)
-            rows.append(tr.copy())
-            if robot.nx == 6:
-                X[i, 3:] = pin.rpy.matrixToRpy(rot)
-            U[i] = pe(m, d)
-        X[:, :3] = rows
-    else:
-        for i, (qi, vi) in enumerate(zip(log.q, log.v)):
-            fk(m, d, qi, vi)
-            K[i] = ke(m, d)
+    # the task frame is the joint's: its placement read in place (no SE3 objects per state)
+    views = _placement_views(oMi, tj) if n and tl.isIdentity() else None
+    rows = []
+    for i, (qi, vi) in enumerate(zip(log.q, log.v)):
+        fk(m, d, qi, vi)  # once for the task frame and both energies
+        K[i] = ke(m, d)
+        if views is None:
             Mt = oMi[tj] * tl
-            X[i, :3] = Mt.translation
-            if robot.nx == 6:
-                X[i, 3:] = pin.rpy.matrixToRpy(Mt.rotation)
-            U[i] = pe(m, d)
+            tr, rot = Mt.translation, Mt.rotation
+        else:
+            tr, rot = views
+        rows.append(tr.copy())
+        if robot.nx == 6:
+            X[i, 3:] = pin.rpy.matrixToRpy(rot)
+        U[i] = pe(m, d)
+    if n:
+        X[:, :3] = rows
     log.x, log.kinetic, log.potential = X, K, U
     log.spring = spring.energy(log.qa) if spring is not None else np.zeros(n)
     return log

@@ -22,15 +22,12 @@ from __future__ import annotations
 import numpy as np
 
 from ...core.errors import AssemblyError, P2usError, SingularityError
+from ...core.limbs import rpy_matrices
 
 
 def rotation(rpy: np.ndarray) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll) (3, 3)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return rpy_matrices(np.asarray(rpy, float).reshape(1, 3))[0]
 
 
 def rpy_rate_map(rpy: np.ndarray) -> np.ndarray:
