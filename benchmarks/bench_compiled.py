@@ -107,23 +107,27 @@ def bare_step(fast, q0, v0, spring, n, repeats):
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
-def rollout_step(fast, q0, v0, spring, n, repeats):
-    """µs per step of the generated rollout (ROLLOUT_STEPS steps per C call, states written per step)."""
+def loop_arrays(cd, q0, u0, n):
+    """Log rows of an n-step run of the step loop from (q0, u0): Q, V, U, checks, held zero efforts."""
+    Q, V, U = np.empty((n + 1, cd.nq)), np.zeros((n + 1, cd.nv)), np.empty((n + 1, cd.ni))
+    Q[0], U[0] = q0, u0
+    return Q, V, U, np.empty((n, 2)), np.zeros((3, cd.na))
+
+
+def loop_step(fast, q0, v0, spring, n, repeats):
+    """µs per step of the C step loop alone (all n steps in one call, every step's state written)."""
     cd = fast.cd
     cd.set_spring(spring.k, spring.rest)
     cd.set_limits()
     cd._sh[0] = DT
-    ro = cd.rollout()
-    chunks = max(1, n // C.ROLLOUT_STEPS)
+    loop = cd.step_loop()
     out = []
     for _ in range(repeats):
-        ro.q[:], ro.u[:], ro.F[...] = q0, v0[fast.robot.idx_vi], 0.0
+        arrays = loop_arrays(cd, q0, v0[fast.robot.idx_vi], n)
         t0 = time.perf_counter()
-        for _ in range(chunks):
-            ro()
-            ro.q[:], ro.u[:] = ro.Q[-1], ro.U[-1]
-        out.append((time.perf_counter() - t0) / (chunks * C.ROLLOUT_STEPS))
-        assert ro.checks[:, 0].max() < 1e-9
+        loop.run(n, *arrays)
+        out.append((time.perf_counter() - t0) / n)
+        assert loop.worst[0] < 1e-9
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
@@ -336,14 +340,11 @@ def paired_steps(name, n, rounds):
         cd.set_spring(spring.k, spring.rest)
         cd.set_limits()
         cd._sh[0] = DT
-        ro = cd.rollout()
-        ro.q[:], ro.u[:], ro.F[...] = q0, v0[robot.idx_vi], 0.0
-        chunks = max(1, n // C.ROLLOUT_STEPS)
+        loop = cd.step_loop()
+        arrays = loop_arrays(cd, q0, v0[robot.idx_vi], n)
         t0 = time.perf_counter()
-        for _ in range(chunks):
-            ro()
-            ro.q[:], ro.u[:] = ro.Q[-1], ro.U[-1]
-        out["rollout"].append((time.perf_counter() - t0) / (chunks * C.ROLLOUT_STEPS))
+        loop.run(n, *arrays)
+        out["rollout"].append((time.perf_counter() - t0) / n)
         t0 = time.perf_counter()
         rollout.rollout(mjm, d, st, nstep=n)
         out["mj_rollout"].append((time.perf_counter() - t0) / n)
@@ -382,7 +383,7 @@ def main(argv=None):
         interp = ours(robot, spring, q0, v0, a.duration, a.repeats, "interpreted")
         comp = ours(fast, spring, q0, v0, a.duration, a.repeats, "compiled")
         bare, bare_min = bare_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
-        roll, roll_min = rollout_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
+        roll, roll_min = loop_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
         mjr, mjr_min = mujoco_rollout_step(robot, spring, q0, v0, int(a.duration / DT), a.repeats)
         mj = {}
         for integ in ("Euler", "RK4"):
@@ -393,7 +394,7 @@ def main(argv=None):
             emit({"robot": name, "row": "step", "what": label, **r, "ratio_to_mujoco_euler": r["us_per_step"] / eul})
         emit({"robot": name, "row": "step", "what": "compiled bare step", "us_per_step": bare, "us_min": bare_min,
               "ratio_to_mujoco_euler": bare / eul})
-        emit({"robot": name, "row": "step", "what": "compiled rollout (C loop)", "us_per_step": roll, "us_min": roll_min,
+        emit({"robot": name, "row": "step", "what": "compiled step loop (C)", "us_per_step": roll, "us_min": roll_min,
               "ratio_to_mujoco_euler": roll / eul})
         emit({"robot": name, "row": "step", "what": "mujoco Euler rollout", "us_per_step": mjr, "us_min": mjr_min,
               "ratio_to_mujoco_euler": mjr / eul})

@@ -147,7 +147,7 @@ def test_other_robots_terms_and_conservation(name):
 
 
 def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
-    """Batch of 3 plants with their own inertias (chunked rollouts, then mapped steps) = each plant simulated alone."""
+    """Batch of 3 plants with their own inertias (the step loop plant by plant) = each plant simulated alone."""
     _, spring, q0, v0, _ = _setup("p2us")
     rng = np.random.default_rng(1)
     plants = [p2us_fast.scaled(rng.uniform(0.7, 1.3, p2us_fast.model.njoints - 1)) for _ in range(3)]
@@ -155,8 +155,7 @@ def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
     bs.k[:], bs.rest[:] = spring.k, spring.rest
     bs.q[:] = q0
     bs.u[:] = v0[p2us_fast.idx_vi]
-    bs.run(150, 1e-3)  # two whole rollout chunks (one C call per plant) and 22 single mapped steps
-    assert C.ROLLOUT_STEPS == 64
+    bs.run(150, 1e-3)  # (one C call per plant)
     for i, p in enumerate(plants):
         log = pp.simulate(p, None, 0.15, 1e-3, q0, v0, spring=spring)
         np.testing.assert_allclose(bs.q[i], log.q[-1], rtol=0, atol=1e-12)
@@ -195,28 +194,35 @@ class _Wave:
         return np.hstack(cols) if t.ndim else np.array(cols)
 
 
-@pytest.mark.parametrize("case", ["free", "disturbed", "leaves range"])
-def test_passive_rollout_chunks_equal_step_by_step(p2us_fast, monkeypatch, case):
-    """A passive run in compiled rollout chunks (one C call per ROLLOUT_STEPS steps; 400 steps: six
-    whole chunks, a partial one of 15 steps, the last step by the loop) gives the step-by-step run's
-    log bit for bit: states, residuals, disturbances, and a failure inside a chunk at the same step
-    with the same message."""
+@pytest.mark.parametrize("case", ["free", "disturbed", "progress", "leaves range", "residual"])
+def test_passive_step_loop_equals_step_by_step(p2us_fast, monkeypatch, case):
+    """A passive run in the C step loop (one call for all 400 steps, or one per 256-step block with a
+    disturbance or a progress bar) gives the step-by-step run's log bit for bit: states, residuals,
+    disturbances, and a failure inside the loop (limits; a residual above the tolerance) at the same
+    step with the same message."""
     from p2us_pin.core import simulate as S
 
     _, spring, q0, v0, _ = _setup("p2us")
-    kw = dict(spring=spring, disturbance=_Wave() if case == "disturbed" else None)
+    kw = dict(spring=spring, disturbance=_Wave() if case == "disturbed" else None, progress=case == "progress")
     if case == "leaves range":
         q0, v0, kw = p2us_fast.assemble([0.08, 0.09, 0.07]), None, {}
+    dt = 1e-3
+    if case == "residual":  # 10 ms steps, faster: residuals of ~1e-13 m, some above the tolerance
+        dt, v0 = 1e-2, 3.0 * v0
+        res = pp.simulate(p2us_fast, None, 400 * dt, dt, q0, v0, **kw).residual
+        kw["residual_tol"] = float(np.quantile(res, 0.98))
     logs = []
-    for chunk in (C.ROLLOUT_STEPS, 10**9):  # (10**9: no chunk fits, every step is one call)
-        monkeypatch.setattr(S, "ROLLOUT_CHUNK", chunk)
+    for least in (1, 10**9):  # (10**9: the step loop is not used, every step is one call)
+        monkeypatch.setattr(S, "STEP_LOOP_MIN_STEPS", least)
         try:
-            logs.append(pp.simulate(p2us_fast, None, 0.4, 1e-3, q0, v0, **kw))
+            logs.append(pp.simulate(p2us_fast, None, 400 * dt, dt, q0, v0, **kw))
         except pp.SimulationDiverged as exc:
             logs.append(exc.log)
     a, b = logs
-    assert case != "leaves range" or (a.meta["failure"] == b.meta["failure"] and 0.064 < a.t[-1] < 0.4)
-    assert a.meta["completed"] == (case != "leaves range")
+    fails = case in ("leaves range", "residual")
+    assert not fails or (a.meta["failure"] == b.meta["failure"] and 2 < len(a.t) < 400)
+    assert case != "residual" or "residual" in a.meta["failure"]
+    assert a.meta["completed"] == (not fails)
     for name in ("t", "q", "v", "tau", "disturbance", "residual", "kinetic"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert case != "disturbed" or np.abs(a.disturbance).max() > 0.1

@@ -155,14 +155,14 @@ def test_the_actuation_expressions_are_part_of_the_cache_key(robot):
     assert actuation_key(other, 6) == actuation_key(hyd, 6) and not np.array_equal(other.params, hyd.params)
 
 
-def test_an_actuated_library_refuses_a_step_without_states_and_has_no_rollout(robot):
+def test_an_actuated_library_refuses_a_step_without_states_and_has_no_step_loop(robot):
     from p2us_pin.core.compiled import compiled_for
 
     bd = compiled_for(robot, actuation=HydraulicActuation(HP).symbolic(robot))
     with pytest.raises(ValueError, match="pass xa and command"):
         bd.step(robot.q_home, np.zeros(6), np.zeros((3, 6)), 1e-3)
-    with pytest.raises(RuntimeError, match="no rollout"):
-        bd.cd.rollout()
+    with pytest.raises(RuntimeError, match="no step loop"):
+        bd.cd.step_loop()
     with pytest.raises(RuntimeError, match="plain library"):
         bd.reduced_terms(robot.q_home, np.zeros(robot.nv))
 

@@ -9,7 +9,7 @@ inputs of the compiled functions, not constants, so a plant and its nominal mode
 share one library. Without a C compiler (or on an unsupported model) :func:`compiled_for` warns
 in one line and returns None: the interpreted path is used.
 
-Three functions are compiled:
+Two functions are compiled:
 
 ``terms(q, v, p) -> (M_r, C_r, G_r, S, Sdot, J, Jdot, singular)``
     the reduced terms of :meth:`Robot.reduced_terms` (``J``, ``Jdot``: the task Jacobian in the
@@ -28,17 +28,17 @@ Three functions are compiled:
     ``residual``: the largest loop residual [m] of ``q+`` (NaN if q+ or v+ is not finite);
     ``limit violation`` > 0 when an actuated joint left [lo, hi].
 
-``rollout(q, u, F, k, rest, h, p, lo, hi) -> (Q, V, U, checks)``
-    ``ROLLOUT_STEPS`` successive steps in one call (``casadi.Function.mapaccum`` of ``step``: one C loop),
-    ``F`` (ROLLOUT_STEPS, 3, na) the stage efforts of every step, the results one row per step (Q
-    (steps, nq), V (steps, nv), U (steps, ni), checks (steps, 2)): passive or open-loop simulations and
-    batches of plants run without a Python call per step (:class:`Rollout`).
+and, next to them, the step loop (``STEP_LOOP_C``, written in C after the generated code, in its
+translation unit), ``n`` successive steps in one call, each reading the previous one's result in
+place, with its stage efforts held or given per step, one row per step of (q, v, u, checks) written
+into the caller's arrays and an optional stop at the first step that fails the checks: passive or
+open-loop simulations and batches of plants run without a Python call per step (:class:`StepLoop`).
 
 With a continuous actuation model given as expressions (:class:`~p2us_pin.core.actuation.SymbolicActuation`),
 a library of its own holds ``step(q, u, F, k, rest, h, p, lo, hi, xa, cmd, ap) -> (q+, v+, u+,
 checks, xa+)``: the model's states ride in the same RK4 stages as ``(q_i, u)``, its force at each
 stage added to ``F`` (which then holds a disturbance only); no ``terms`` (the controller's model uses
-the plain library) and no ``rollout``.
+the plain library) and no step loop.
 
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
@@ -64,15 +64,72 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "16"
-#: steps of one call of the generated ``rollout`` (efforts given per step; part of the cache key)
-ROLLOUT_STEPS = 64
+CODE_VERSION = "17"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O3 -march=native: 5-10 % faster steps than -O2 here (alternated rounds), the same compile time;
 #: -O2 ~20 % faster than -O1, compile ~1.5x longer; -fno-semantic-interposition lets the compiler inline
 #: the generated code's helpers (casadi_sq, casadi_fabs, ...: exported symbols of a shared library,
 #: called otherwise), ~4 % fewer instructions per step, the same arithmetic
 CFLAGS = ("-O3", "-march=native", "-fno-semantic-interposition", "-shared", "-fPIC")
+
+
+#: the step loop appended to the generated code of a library without actuator states: ``n`` successive
+#: calls of the generated ``step`` in one C call (passive runs and batches), no copies: step k reads
+#: row r(k) of Q (nq) and U (ni) and the stage efforts at F + k f_stride (3 x na), and writes row
+#: r(k + 1) of Q, V (nv) and U and row r(k) of CHK ([loop residual of q+, limit violation]), with
+#: r(k) = k (a log) or k mod 2 (wrap: two rows, the last state only). ``shared``: the step's inputs
+#: k, rest, h, p, lo, hi. ``worst``: [largest residual (NaN once one is NaN), largest violation] of
+#: the steps run. With ``stop`` it ends after the first step whose residual is not <= tol or, with
+#: ``check_limits``, whose violation is not <= 0. Returns the steps that passed (fewer than n: the next
+#: one failed, its results written; -1: out of memory).
+STEP_LOOP_C = r"""
+/* ---- p2us-pin: the step loop (see p2us_pin/core/compiled.py, STEP_LOOP_C) ---- */
+#include <stdlib.h>
+CASADI_SYMBOL_EXPORT int p2us_step_loop(int n, int nq, int nv, int ni, int wrap, const casadi_real* F,
+    int f_stride, casadi_real* Q, casadi_real* V, casadi_real* U, casadi_real* CHK,
+    const casadi_real** shared, int stop, casadi_real tol, int check_limits, casadi_real* worst) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w, a, b, k;
+  int i, done = n;
+  casadi_real wr = 0.0, wv = -INFINITY;
+  casadi_real *w, *c;
+  casadi_int *iw;
+  const casadi_real **arg;
+  casadi_real **res;
+  void *mem;
+  step_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  mem = malloc(sizeof(casadi_real) * (sz_w + 1) + sizeof(casadi_int) * (sz_iw + 1)
+               + sizeof(casadi_real*) * (sz_arg + sz_res + 18));
+  if (!mem) return -1;
+  w = (casadi_real*) mem;
+  iw = (casadi_int*) (w + sz_w + 1);
+  arg = (const casadi_real**) (iw + sz_iw + 1);
+  res = (casadi_real**) (arg + sz_arg + 9);
+  for (i = 0; i < 6; ++i) arg[3 + i] = shared[i];
+  for (k = 0; k < n; ++k) {
+    a = wrap ? (k & 1) : k;
+    b = wrap ? ((k + 1) & 1) : k + 1;
+    c = CHK + 2 * a;
+    arg[0] = Q + a * nq;
+    arg[1] = U + a * ni;
+    arg[2] = F + k * f_stride;
+    res[0] = Q + b * nq;
+    res[1] = V + b * nv;
+    res[2] = U + b * ni;
+    res[3] = c;
+    step(arg, res, iw, w, 0);
+    if (c[0] != c[0]) wr = c[0]; else if (c[0] > wr) wr = c[0];
+    if (c[1] != c[1]) wv = c[1]; else if (c[1] > wv) wv = c[1];
+    if (stop && (!(c[0] <= tol) || (check_limits && !(c[1] <= 0.0)))) {
+      done = (int) k;
+      break;
+    }
+  }
+  worst[0] = wr;
+  worst[1] = wv;
+  free(mem);
+  return done;
+}
+"""
 
 
 def _cpu() -> str:
@@ -169,7 +226,7 @@ def model_key(robot, final_newton: int, actuation_key: str = "") -> str:
 
     m = robot.model
     h = hashlib.sha256()
-    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|0|{final_newton}|{ROLLOUT_STEPS}".encode())
+    h.update(f"{CODE_VERSION}|{casadi.__version__}|{pin.__version__}|0|{final_newton}".encode())
     h.update(f"{' '.join(CFLAGS)}|{_cpu()}".encode())
     h.update(np.asarray(m.gravity.linear, float).tobytes())
     h.update(bytes(int(_massless(m, j)) for j in range(1, m.njoints)))
@@ -219,10 +276,9 @@ class CompiledDynamics:
             self._build(robot, compiler or find_compiler(), actuation)
             self.compile_s = time.perf_counter() - t0
         # a library with actuator states holds the step only: the terms are the plain library's (the
-        # controller's model), and its runs have a controller in the loop (no rollout)
+        # controller's model), and its runs have a controller in the loop (no step loop)
         self._terms = ca.external("terms", str(lib)) if actuation is None else None
         self._step = ca.external("step", str(lib))
-        self._roll = ca.external("rollout", str(lib)) if actuation is None else None
         self.library = self  # the object that loaded the library (forks share it)
         self._bind()
 
@@ -239,9 +295,10 @@ class CompiledDynamics:
             if actuation is None:
                 cg.add(f_terms)
             cg.add(f_step)
-            if actuation is None:
-                cg.add(rollout_function(f_step, ROLLOUT_STEPS))
             cg.generate(tmp + os.sep)
+            if actuation is None:  # the step loop, in the generated code's translation unit (its step inlined)
+                with open(Path(tmp) / "gen.c", "a") as fh:
+                    fh.write(STEP_LOOP_C)
             out = Path(tmp) / "lib.so"
             cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "gen.c"), "-lm"]
             r = subprocess.run(cmd, capture_output=True, text=True)
@@ -295,7 +352,7 @@ class CompiledDynamics:
         self._sap = np.zeros(self.nap) if old is None else old.copy()
         self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk,
                                                   self._sx, self._sxn)
-        self._stepper = self._rollout = None  # made on first use (a buffer costs ~0.1 ms to bind), then reused
+        self._stepper = self._loop = None  # made on first use (a buffer costs ~0.1 ms to bind), then reused
 
     def _bind_step(self, q, u, q_next, v_next, u_next, checks, x=None, x_next=None):
         """A buffer of the step function reading (q, u) and writing (q+, v+, u+, [residual, violation]);
@@ -313,15 +370,15 @@ class CompiledDynamics:
             buf.set_res(i, memoryview(a))
         return buf, call
 
-    def rollout(self) -> "Rollout":
-        """The :class:`Rollout` of this object (springs, h, inertias and limits: this object's arrays);
-        one per object, reused (rebind it with :meth:`Rollout.bind`)."""
-        if self._roll is None:
-            raise RuntimeError("this compiled library holds the step with actuator states only: no rollout (a "
+    def step_loop(self) -> "StepLoop":
+        """The :class:`StepLoop` of this object (springs, h, inertias and limits: this object's arrays);
+        one per object, reused."""
+        if self.actuation_key:
+            raise RuntimeError("this compiled library holds the step with actuator states only: no step loop (a "
                                "controller is in the loop of such runs)")
-        if self._rollout is None:
-            self._rollout = Rollout(self)
-        return self._rollout
+        if self._loop is None:
+            self._loop = StepLoop(self)
+        return self._loop
 
     def fork(self) -> "CompiledDynamics":
         """A view of the same compiled library with its own argument/result buffers (one per robot:
@@ -449,67 +506,68 @@ class Stepper:
         return self._x[self._i]
 
 
-class Rollout:
-    """``ROLLOUT_STEPS`` compiled steps per call (the generated ``rollout``), reading (q, u) and the
-    per-step stage efforts :attr:`F` (steps, 3, na) and writing one row per step into :attr:`Q`,
-    :attr:`V`, :attr:`U`, :attr:`checks` ([loop residual of that step's q+, limit violation]).
-    :meth:`bind` points the inputs and results at other arrays (e.g. rows of a simulation log: no
-    copies); springs, h, inertias and limits are those of the :class:`CompiledDynamics`."""
+class StepLoop:
+    """``n`` compiled steps in one C call (the library's step loop, ``STEP_LOOP_C``, called through
+    ctypes: ~5 µs per call), reading and writing rows of the caller's arrays, no copies. Springs, h,
+    inertias and limits: those of the :class:`CompiledDynamics` (its arrays, read in place)."""
 
     def __init__(self, cd: CompiledDynamics):
-        n = self.steps = ROLLOUT_STEPS
+        import ctypes
+
+        lib = cd.library.__dict__.get("_cdll")
+        if lib is None:
+            lib = cd.library._cdll = ctypes.CDLL(str(cd.folder / "lib.so"))
+        fn = lib.p2us_step_loop
+        P, I = ctypes.c_void_p, ctypes.c_int
+        fn.argtypes = [I, I, I, I, I, P, I, P, P, P, P, P, I, ctypes.c_double, I, P]
+        fn.restype = I
+        self._fn = fn
         self._cd = cd
-        self._buf, self._call = cd._roll.buffer()
-        for i, a in ((3, cd._sk), (4, cd._srest), (5, cd._sh), (6, cd._sp), (7, cd._slo), (8, cd._shi)):
-            self._buf.set_arg(i, memoryview(a))
-        self.bind(np.zeros(cd.nq), np.zeros(cd.ni), np.zeros((n, 3, cd.na)), np.zeros((n, cd.nq)),
-                  np.zeros((n, cd.nv)), np.zeros((n, cd.ni)), np.zeros((n, 2)))
+        self._shared = (ctypes.c_void_p * 6)(*(a.ctypes.data for a in (cd._sk, cd._srest, cd._sh, cd._sp,
+                                                                        cd._slo, cd._shi)))
+        self.worst = np.zeros(2)  # [largest residual (NaN once one is), largest violation] of the last run
 
-    def bind(self, q, u, F, Q, V, U, checks) -> None:
-        """Read (q (nq,), u (ni,), F (steps, 3, na)), write (Q (steps, nq), V (steps, nv), U (steps, ni),
-        checks (steps, 2)); every array C-contiguous float64 of exactly these sizes (rows of a larger
-        C-contiguous array are)."""
-        old = getattr(self, "F", None), getattr(self, "checks", None)
-        self.q, self.u, self.F, self.Q, self.V, self.U, self.checks = q, u, F, Q, V, U, checks
-        buf = self._buf
-        buf.set_arg(0, memoryview(q))
-        buf.set_arg(1, memoryview(u))
-        if F is not old[0]:  # (the same arrays again: already bound)
-            buf.set_arg(2, memoryview(F))
-        buf.set_res(0, memoryview(Q))
-        buf.set_res(1, memoryview(V))
-        buf.set_res(2, memoryview(U))
-        if checks is not old[1]:
-            buf.set_res(3, memoryview(checks))
-
-    def __call__(self) -> None:
-        self._call()
+    def run(self, n: int, Q, V, U, checks, F, per_step: bool = False, wrap: bool = False, stop: bool = False,
+            tol: float = np.inf, check_limits: bool = False) -> int:
+        """``n`` steps from row 0 of ``Q`` (nq) and ``U`` (ni): step k writes rows k + 1 of Q, V (nv), U
+        and row k of ``checks`` ([loop residual of q+, limit violation]); with ``wrap`` the rows
+        alternate between 0 and 1 (the last state in row n mod 2). ``F``: the stage efforts (3, na) of
+        every step, or (n, 3, na) one block per step with ``per_step``. With ``stop`` the loop ends
+        after the first step whose residual is not <= ``tol`` or, with ``check_limits``, whose limit
+        violation is not <= 0. Returns the number of steps that passed (fewer than ``n``: the step after
+        them failed, its results written); :attr:`worst` holds the largest residual and violation of the
+        steps run. Every array: C-contiguous float64 (rows of a larger C-contiguous array are)."""
+        cd = self._cd
+        rows = 2 if wrap else n + 1
+        for a, r, w in ((Q, rows, cd.nq), (V, rows, cd.nv), (U, rows, cd.ni), (checks, 2 if wrap else n, 2),
+                        (F, n if per_step else 1, 3 * cd.na)):
+            if not (a.dtype == np.float64 and a.flags.c_contiguous and a.size >= r * w and a.size % w == 0):
+                raise ValueError(f"step loop: an array of {a.shape} {a.dtype} where C-contiguous float64 rows of {w} "
+                                 f"(at least {r}) are needed")
+        done = self._fn(int(n), cd.nq, cd.nv, cd.ni, int(bool(wrap)), F.ctypes.data, 3 * cd.na if per_step else 0,
+                        Q.ctypes.data, V.ctypes.data, U.ctypes.data, checks.ctypes.data, self._shared, int(bool(stop)),
+                        float(tol), int(bool(check_limits)), self.worst.ctypes.data)
+        if done < 0:
+            raise MemoryError("step loop: no memory for the step's work arrays")
+        return done
 
 
 class BatchStep:
-    """The compiled step of ``n`` plants of one library in one call (``casadi.Function.map``): for
-    sweeps and tuning. Rows of every array are plants: ``q`` (n, nq), ``u`` (n, ni), ``F`` (n, 3, na),
-    ``params`` (n, n_params) (each plant its own inertias), ``k``, ``rest``, ``lo``, ``hi`` (n, na)."""
+    """The compiled steps of ``n`` plants of one library: for sweeps and tuning. Rows of every array are
+    plants: ``q`` (n, nq), ``u`` (n, ni), ``F`` (n, 3, na), ``params`` (n, n_params) (each plant its own
+    inertias), ``k``, ``rest``, ``lo``, ``hi`` (n, na)."""
 
     def __init__(self, cd: CompiledDynamics, n: int, params, idx_vi):
         self.n = int(n)
-        f = cd._step.map(self.n, "serial")
         na, nq, nv, ni = cd.na, cd.nq, cd.nv, cd.ni
         self.q, self.u = np.zeros((n, nq)), np.zeros((n, ni))
         self.F = np.zeros((n, 3, na))
         self.k, self.rest = np.zeros((n, na)), np.zeros((n, na))
-        self.h = np.zeros(n)
         self.params = np.array(params, float).reshape(n, -1)
         self.lo, self.hi = np.full((n, na), -np.inf), np.full((n, na), np.inf)
         self.q_next, self.v_next, self.u_next = np.zeros((n, nq)), np.zeros((n, nv)), np.zeros((n, ni))
         self.checks = np.zeros((n, 2))  # per plant: [loop residual of q+, limit violation]
-        self._buf, self._call = f.buffer()
-        for i, a in enumerate((self.q, self.u, self.F, self.k, self.rest, self.h, self.params, self.lo, self.hi)):
-            self._buf.set_arg(i, memoryview(a))
-        for i, a in enumerate((self.q_next, self.v_next, self.u_next, self.checks)):
-            self._buf.set_res(i, memoryview(a))
-        self._f = f
-        self._cd = cd.fork()  # own argument buffers for the chunked rollouts (inertias set per plant)
+        self._cd = cd.fork()  # own argument buffers (inertias, springs and limits set per plant)
         self.max_residual = np.zeros(self.n)
         self.max_violation = np.full(self.n, -np.inf)
         self.idx_vi = np.asarray(idx_vi)
@@ -527,42 +585,31 @@ class BatchStep:
     def run(self, steps: int, h: float) -> None:
         """``steps`` steps of every plant from (q, u), efforts F held; (q, u) advance in place.
 
-        Whole chunks of ``ROLLOUT_STEPS`` run plant by plant in the generated ``rollout`` (one C call per
-        plant and chunk, each plant's own inertias), the remainder as mapped single steps (one call for
-        all plants per step). :attr:`checks` then holds the last step's; :attr:`max_residual` and
-        :attr:`max_violation` the largest over the run (NaN if a state stopped being finite)."""
-        self.h[:] = h
+        Plant by plant, each with its own inertias, springs and limits, all its steps in one call of the
+        step loop (:class:`StepLoop`, two alternating rows). :attr:`checks` then holds the last step's;
+        :attr:`max_residual` and :attr:`max_violation` the largest over the run (NaN if a state stopped
+        being finite)."""
         steps = int(steps)
-        chunks, rest = divmod(steps, ROLLOUT_STEPS)
+        cd = self._cd
+        cd._sh[0] = h
+        loop = cd.step_loop()
+        nq, nv, ni = cd.nq, cd.nv, cd.ni
+        Q, V, U, CH = np.empty((2, nq)), np.zeros((2, nv)), np.empty((2, ni)), np.zeros((2, 2))
+        F = np.empty((3, cd.na))
         self.max_residual = np.zeros(self.n)
         self.max_violation = np.full(self.n, -np.inf)
-        if chunks:
-            cd = self._cd
-            cd._sh[0] = h
-            ro = cd.rollout()
-            F = np.empty((ROLLOUT_STEPS, 3, cd.na))
-            Q, V, U, CH = np.empty((ROLLOUT_STEPS, cd.nq)), np.empty((ROLLOUT_STEPS, cd.nv)), \
-                np.empty((ROLLOUT_STEPS, cd.ni)), np.empty((ROLLOUT_STEPS, 2))
-            for i in range(self.n):
-                cd._sk[:], cd._srest[:], cd._sp[:] = self.k[i], self.rest[i], self.params[i]
-                cd._slo[:], cd._shi[:] = self.lo[i], self.hi[i]
-                F[...] = self.F[i]
-                qi, ui = self.q[i], self.u[i]
-                ro.bind(qi, ui, F, Q, V, U, CH)
-                for _ in range(chunks):
-                    ro()
-                    qi[:], ui[:] = Q[-1], U[-1]
-                    self.max_residual[i] = max(self.max_residual[i], CH[:, 0].max()) if np.isfinite(
-                        CH[:, 0]).all() else np.nan
-                    self.max_violation[i] = max(self.max_violation[i], CH[:, 1].max())
-                self.q_next[i], self.v_next[i], self.u_next[i], self.checks[i] = Q[-1], V[-1], U[-1], CH[-1]
-        for _ in range(rest):
-            self._call()
-            self.q[:] = self.q_next
-            self.u[:] = self.u_next
-            self.max_residual = np.where(np.isfinite(self.checks[:, 0]),
-                                         np.maximum(self.max_residual, self.checks[:, 0]), np.nan)
-            self.max_violation = np.maximum(self.max_violation, self.checks[:, 1])
+        if steps <= 0:
+            return
+        last, chk = steps % 2, (steps - 1) % 2
+        for i in range(self.n):
+            cd._sk[:], cd._srest[:], cd._sp[:] = self.k[i], self.rest[i], self.params[i]
+            cd._slo[:], cd._shi[:] = self.lo[i], self.hi[i]
+            F[...] = self.F[i]
+            Q[0], U[0] = self.q[i], self.u[i]
+            loop.run(steps, Q, V, U, CH, F, wrap=True)
+            self.max_residual[i], self.max_violation[i] = loop.worst
+            self.q[i], self.u[i] = Q[last], U[last]
+            self.q_next[i], self.v_next[i], self.u_next[i], self.checks[i] = Q[last], V[last], U[last], CH[chk]
 
 
 def batch_stepper(robots) -> BatchStep:
@@ -1044,19 +1091,6 @@ def spd_solve(A, B):
             x[i] = e
         X.append(ca.vertcat(*x))
     return ca.horzcat(*X)
-
-
-def rollout_function(f_step, steps: int):
-    """``steps`` successive calls of ``f_step`` as one function (mapaccum: (q, u) carried, the stage
-    efforts ``F`` (na x 3 steps) given per step, the other inputs shared), results one column per
-    step; named ``rollout``."""
-    import casadi as ca
-
-    acc = f_step.mapaccum("rollout_acc", int(steps), [0, 1], [0, 2])
-    args = [ca.MX.sym(f_step.name_in(i), f_step.size1_in(i), f_step.size2_in(i) * (steps if i == 2 else 1))
-            for i in range(f_step.n_in())]
-    return ca.Function("rollout", args, acc(*args), [f_step.name_in(i) for i in range(f_step.n_in())],
-                       ["Q", "V", "U", "checks"])
 
 
 class BlockFactor:

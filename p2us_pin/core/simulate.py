@@ -34,7 +34,9 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from .budget import check_values
-from .compiled import ROLLOUT_STEPS as ROLLOUT_CHUNK  # steps of one compiled rollout call (passive runs)
+#: passive compiled runs of at least this many steps run in the C step loop (tests raise it to compare
+#: with the step-by-step path)
+STEP_LOOP_MIN_STEPS = 1
 from .errors import SimulationDiverged
 from .robot import Robot
 
@@ -148,18 +150,18 @@ def _residual_too_large(t: float, res: float, tol: float) -> str:
     return _diverged(t, f"loop-closure residual {res:.3g} m exceeds {tol:g} m")
 
 
-def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturbance, has_limits, lo, hi,
-                    residual_tol, bar):
+def _passive_steps(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturbance, has_limits, lo, hi,
+                   residual_tol, bar):
     """The compiled steps of a passive run (held efforts ``tau_a``, an optional time-only disturbance) in
-    whole chunks of ``ROLLOUT_CHUNK`` steps, one C call each, written straight into the log rows.
+    the C step loop (:class:`~p2us_pin.core.compiled.StepLoop`), written straight into the log rows.
 
-    ``tau_a`` is the run's held effort (zero: no controller). A last, partial chunk computes a whole
-    chunk into scratch rows and keeps the steps it needs (the steps past them are discarded
-    unchecked). The same checks as the step-by-step loop, in its order, on the chunk's results: the
-    initial state (finite, in range, loop residual), then per step NaN, limits and residual (the
-    first failing step ends the log there with the loop's message). Returns (k, failure): k the last
-    logged step (the loop goes on from it; the last step is always left to it), failure None or the
-    message."""
+    ``tau_a`` is the run's held effort (zero: no controller). One call runs every step (one per
+    ``DIST_CHUNK`` steps with a disturbance, whose stage efforts are computed per block as in the
+    step-by-step loop, or a progress bar). The same checks as the step-by-step loop, in its order:
+    the initial state (finite, in range, loop residual), then per step NaN, limits and residual (the
+    loop stops after the first failing step; the log ends there with the step-by-step loop's
+    message). Returns (k, failure): k the last logged step (n when every step passed; the loop then
+    only ends the log), failure None or the message."""
     n = len(T) - 1
     iq = robot.idx_qa
     Q[0], V[0] = q, v
@@ -173,58 +175,43 @@ def _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturba
     RES[0] = res0
     if res0 > residual_tol:
         return 0, _residual_too_large(t0, res0, residual_tol)
-    ro = fast.cd.rollout()
-    N = ro.steps
+    loop = fast.cd.step_loop()
     h = float(T[1] - T[0])
-    fast.cd._sh[0] = h  # (the step of the rollout, as of the stepper: the buffers' shared h)
+    fast.cd._sh[0] = h  # (the step of the loop: the library's shared h)
     U = np.empty((n + 1, robot.ni))
     U[0] = v[robot.idx_vi]
-    CH = np.empty((N, 2))
-    F = np.empty((N, 3, robot.na))
+    CH = np.empty((n, 2))
+    F = np.empty((3, robot.na))
     F[...] = tau_a
-    dist_rows = None
+    block = DIST_CHUNK if disturbance is not None or bar is not None else n
     k = 0
-    QS, VS, US = np.empty((N, robot.nq)), np.empty((N, robot.nv)), np.empty((N, robot.ni))  # (a partial chunk)
-    while k + 1 < n:  # (the last step, k + 1 = n, is left to the loop, which ends the log)
-        m = min(N, n - 1 - k)  # steps of this chunk kept (a partial chunk computes N and keeps m)
-        if disturbance is not None:
-            j = k % DIST_CHUNK
-            if j == 0 or dist_rows is None:
-                dist_rows = _stage_disturbances(disturbance, T[k - j:k - j + DIST_CHUNK], h, robot.na)
-                DIST[k - j:k - j + DIST_CHUNK] = dist_rows[:, 0]  # (as the loop logs them: per block)
-            np.add(dist_rows[j:j + m], tau_a, out=F[:m])
-        if m == N:
-            ro.bind(Q[k], U[k], F, Q[k + 1:k + N + 1], V[k + 1:k + N + 1], U[k + 1:k + N + 1], CH)
-            ro()
-        else:
-            ro.bind(Q[k], U[k], F, QS, VS, US, CH)
-            ro()
-            Q[k + 1:k + m + 1], V[k + 1:k + m + 1], U[k + 1:k + m + 1] = QS[:m], VS[:m], US[:m]
-        r, viol = CH[:m, 0], CH[:m, 1]
-        worst_r, worst_v = CH[:m].max(axis=0).tolist()  # (NaN if any residual is NaN: then not <= tol)
-        if worst_r <= residual_tol and (worst_v <= 0.0 or not has_limits):  # the common case: every step passes
-            RES[k + 1:k + m + 1] = r
+    while k < n:
+        m = min(block, n - k)
+        if disturbance is not None:  # (k: a multiple of DIST_CHUNK, the step-by-step loop's blocks)
+            rows = _stage_disturbances(disturbance, T[k:k + DIST_CHUNK], h, robot.na)
+            DIST[k:k + DIST_CHUNK] = rows[:, 0]
+            F = np.add(rows, tau_a, out=rows)
+        passed = loop.run(m, Q[k:], V[k:], U[k:], CH[k:], F, per_step=disturbance is not None, stop=True,
+                          tol=residual_tol, check_limits=has_limits)
+        if passed == m:
+            RES[k + 1:k + m + 1] = CH[k:k + m, 0]
             k += m
             if bar is not None:
                 bar.update(m)
             continue
-        # a step failed: the first one ends the log there, its rows as the loop leaves them
-        bad = (r != r) | (r > residual_tol)
-        if has_limits:
-            bad |= ~(viol <= 0.0)
-        RES[k + 1:k + m] = r[:-1]
-        i = int(np.argmax(bad))
-        kk = k + 1 + i
+        # a step failed: the log ends at its state, its rows as the step-by-step loop leaves them
+        kk = k + passed + 1
+        RES[k + 1:kk] = CH[k:kk - 1, 0]
+        r, viol = CH[kk - 1].tolist()
         t = float(T[kk])
-        if r[i] != r[i] or (has_limits and not viol[i] <= 0.0):
+        if r != r or (has_limits and not viol <= 0.0):
             RES[kk] = 0.0
-            return kk, (_diverged(t, "NaN in the state") if r[i] != r[i] else
-                        _out_of_range(robot, t, Q[kk][iq], lo, hi))
-        if disturbance is not None and kk % DIST_CHUNK == 0:  # (the loop logs the next block there)
+            return kk, (_diverged(t, "NaN in the state") if r != r else _out_of_range(robot, t, Q[kk][iq], lo, hi))
+        if disturbance is not None and kk % DIST_CHUNK == 0 and kk < n:  # (the loop logs the next block there)
             DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
-        RES[kk] = r[i]
-        return kk, _residual_too_large(t, r[i], residual_tol)
-    return k, None
+        RES[kk] = r
+        return kk, _residual_too_large(t, r, residual_tol)
+    return n, None
 
 
 def _stage_disturbances(disturbance, t, h, na):
@@ -449,7 +436,7 @@ def simulate(
     need_qa = controller is not None or disturbance is not None or reference is not None
     viol = 0.0
     passive = (fast is not None and controller is None and reference is None and actuation is None
-               and n > ROLLOUT_CHUNK)
+               and n >= STEP_LOOP_MIN_STEPS)
     if fast is not None:
         fast.cd.set_spring(None if spring is None else spring.k, None if spring is None else spring.rest)
         fast.cd.set_limits(lo if has_limits else None, hi if has_limits else None)
@@ -495,14 +482,12 @@ def simulate(
     res = float(np.abs(robot.constraint_residual(q)).max()) if robot.nh else 0.0  # exact at t = 0
     h = dt
     try:
-        if passive:  # no Python per step: whole chunks of compiled steps, then the loop below for the rest
-            k0, failure = _passive_chunks(fast, robot, Q, V, DIST, RES, T, q, v, res, tau_a, disturbance,
-                                          has_limits, lo, hi, residual_tol, bar)
+        if passive:  # no Python per step: every step in the C step loop, then the loop below ends the log
+            k0, failure = _passive_steps(fast, robot, Q, V, DIST, RES, T, q, v, res, tau_a, disturbance,
+                                         has_limits, lo, hi, residual_tol, bar)
             last = k0
             if failure is None:
                 q, v = Q[k0], V[k0]
-                stepper = fast.cd.stepper(q, v[ivi], dt)  # (the remaining steps, one call each)
-                FS, checks = stepper.F, stepper.checks
                 res, viol = float(RES[k0]), 0.0
         for k in range(k0 if passive else 0, n + 1) if failure is None else ():
             t = times[k]
