@@ -5,12 +5,14 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 
 * ``step``: µs per step of ``pp.simulate`` with the interpreted backend (RK4 + projection), with the
   compiled backend (RK4 in independent coordinates + Newton closure, generated C; a passive run goes
-  through the generated rollout, 64 steps per C call), the bare compiled steps chained by
-  ``compiled.Stepper`` (one Python call per step) and the generated rollout alone (``compiled.Rollout``,
-  a C loop writing every step's state); MuJoCo's ``mujoco.rollout`` of one copy (its C loop, Euler);
+  through the C step loop, all its steps in one call), the bare compiled steps chained by
+  ``compiled.Stepper`` (one Python call per step) and the step loop alone (``compiled.StepLoop``,
+  every step's state written); MuJoCo's ``mujoco.rollout`` of one copy (its C loop, Euler);
   MuJoCo 4 ``mj_step`` Euler and RK4 on the product MJCF (``p2us_pin.core.mjcf``) of the same
   mechanism, spring and initial state; ratios to MuJoCo Euler;
-  loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``;
+  loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``.
+  MuJoCo is timed with its energy computation off (``p2us_mujoco.energy_flag``; ~2 % of its step),
+  as our timed loops compute none, and on for the drift;
 * ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states), and
   the compiled C call with its input and output copies (``terms_block``);
 * ``compile``: seconds to generate + compile the library into an empty cache, and to load it from the
@@ -23,13 +25,13 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
   force loop), each interpreted and compiled (the actuator model inside the generated step), wall
   seconds of ``simulate``;
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
-  seconds (``compiled.batch_stepper``: the generated rollout plant by plant, 64 steps per C call,
+  seconds (``compiled.batch_stepper``: the step loop plant by plant, one C call each,
   one library, per-plant inertias, one thread), against
   ``mujoco.rollout`` of 64 copies, alternated over rounds; throughput in simulated seconds per wall second;
 * ``paired``: the compiled passive ``simulate`` against a Python loop of ``mj_step`` (Euler), and the
-  generated rollout against ``mujoco.rollout`` of one copy, alternated over ``--rounds`` rounds of 500
-  steps (each side's best round, and the range and median of the per-round ratios: the ratio
-  least affected by the shared machine's slow spells).
+  step loop against ``mujoco.rollout`` of one copy, alternated over ``--rounds`` rounds of
+  ``--duration`` simulated seconds (each side's best round, the range and median of the per-round
+  ratios, the ratio least affected by the shared machine's slow spells, and the rounds below 1).
 
 Targets: compiled step <= MuJoCo Euler, reduced_terms <= 20 µs, 10 s ABS run <= 1 s, 10 s
 Stewart run (each actuation mode, compiled) <= 1 s.
@@ -58,6 +60,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import p2us_pin as pp  # noqa: E402
 from p2us_pin.core import compiled as C  # noqa: E402
+from p2us_mujoco import energy_flag  # noqa: E402  (MuJoCo timed without its energy computation)
 
 SETUPS = {
     "p2us": (np.array([0.01, -0.01, -0.30]), 300.0, 0.05 * np.array([1.0, -0.5, 0.3])),
@@ -138,7 +141,7 @@ def mujoco_rollout_step(robot, spring, q0, v0, n, repeats):
 
     from p2us_pin.core import mjcf
 
-    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
     d = mujoco.MjData(mjm)
     d.qpos[:], d.qvel[:] = mjcf.mujoco_state(robot, mjm, q0, v0)
     mujoco.mj_forward(mjm, d)
@@ -279,8 +282,8 @@ def batch(name, n_plants, sim_s, seed=11, rounds=3):
     plants = [robot.scaled(rng.uniform(0.7, 1.3, robot.model.njoints - 1)).set_backend("compiled")
               for _ in range(n_plants)]
     n = int(round(sim_s / DT))
-    bs = C.batch_stepper(plants)  # chunked rollouts plant by plant (one C call per 64 steps)
-    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    bs = C.batch_stepper(plants)  # the step loop plant by plant (one C call each)
+    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
     d = mujoco.MjData(mjm)
     qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
     d.qpos[:], d.qvel[:] = qpos, qvel
@@ -309,7 +312,7 @@ def batch(name, n_plants, sim_s, seed=11, rounds=3):
 
 def paired_steps(name, n, rounds):
     """µs per step, alternated round by round (each side's best round, and the per-round ratios):
-    the compiled passive ``simulate`` vs a Python loop of ``mj_step`` (Euler), and the generated rollout
+    the compiled passive ``simulate`` vs a Python loop of ``mj_step`` (Euler), and the C step loop
     vs ``mujoco.rollout`` of one copy (both C loops writing every step's state)."""
     import mujoco
     from mujoco import rollout
@@ -318,7 +321,7 @@ def paired_steps(name, n, rounds):
 
     robot, spring, q0, v0 = setup(name)
     fast = pp.load_robot(name).set_backend("compiled")
-    mjm = mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT))
+    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
     d = mujoco.MjData(mjm)
     qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -327,7 +330,7 @@ def paired_steps(name, n, rounds):
     st = np.zeros((1, mujoco.mj_stateSize(mjm, spec)))
     mujoco.mj_getState(mjm, d, st[0], spec)
     cd = fast._fast.cd
-    out = {k: [] for k in ("simulate", "mj_step", "rollout", "mj_rollout")}
+    out = {k: [] for k in ("simulate", "mj_step", "loop", "mj_rollout")}
     for _ in range(rounds):
         log = pp.simulate(fast, None, n * DT, DT, q0, v0, spring=spring)
         out["simulate"].append(log.wall_s / log.meta["steps"])
@@ -344,15 +347,17 @@ def paired_steps(name, n, rounds):
         arrays = loop_arrays(cd, q0, v0[robot.idx_vi], n)
         t0 = time.perf_counter()
         loop.run(n, *arrays)
-        out["rollout"].append((time.perf_counter() - t0) / n)
+        out["loop"].append((time.perf_counter() - t0) / n)
         t0 = time.perf_counter()
         rollout.rollout(mjm, d, st, nstep=n)
         out["mj_rollout"].append((time.perf_counter() - t0) / n)
     o = {k: np.array(v) * 1e6 for k, v in out.items()}
-    r1, r2 = o["simulate"] / o["mj_step"], o["rollout"] / o["mj_rollout"]
+    r1, r2 = o["simulate"] / o["mj_step"], o["loop"] / o["mj_rollout"]
     return {"rounds": rounds, "steps": n, **{f"{k}_us": float(v.min()) for k, v in o.items()},
             "simulate_over_mj_step": [float(r1.min()), float(np.median(r1)), float(r1.max())],
-            "rollout_over_mj_rollout": [float(r2.min()), float(np.median(r2)), float(r2.max())]}
+            "simulate_rounds_below_1": int((r1 < 1.0).sum()),
+            "loop_over_mj_rollout": [float(r2.min()), float(np.median(r2)), float(r2.max())],
+            "loop_rounds_below_1": int((r2 < 1.0).sum())}
 
 
 def main(argv=None):
@@ -364,7 +369,7 @@ def main(argv=None):
     ap.add_argument("--batch", type=int, default=64, help="plants in the batch row (0: skip)")
     ap.add_argument("--batch-s", type=float, default=0.5, help="simulated s per plant in the batch row")
     ap.add_argument("--no-compile-time", action="store_true", help="skip the cold-compile row")
-    ap.add_argument("--rounds", type=int, default=7, help="alternated rounds of the paired and batch rows")
+    ap.add_argument("--rounds", type=int, default=21, help="alternated rounds of the paired row (the batch row: half)")
     a = ap.parse_args(argv)
     from p2us_mujoco import run_mujoco
 
@@ -410,7 +415,7 @@ def main(argv=None):
               "compiled_us_min": tc[1], "compiled_c_call_us": tb[0], "speedup": ti[0] / tc[0], "target_us": 20.0,
               "met": tc[0] <= 20.0})
         emit({"robot": name, "row": "targets", "step_le_mujoco_euler": comp["us_per_step"] <= eul,
-              "bare_step_le_mujoco_euler": bare <= eul, "rollout_le_mujoco_rollout": roll <= mjr})
+              "bare_step_le_mujoco_euler": bare <= eul, "loop_le_mujoco_rollout": roll <= mjr})
         if name == "p2us" and a.abs_duration > 0:
             r = abs_maneuver(a.abs_duration)
             emit({"robot": name, "row": "abs_maneuver", "sim_s": a.abs_duration, **{f"{k}_{kk}": vv for k, v in r.items()
@@ -421,7 +426,7 @@ def main(argv=None):
             emit({"robot": name, "row": "stewart_maneuver", "controller": "Type II", "sim_s": a.abs_duration,
                   **{f"{k}_{kk}": vv for k, v in r.items() for kk, vv in v.items()},
                   "target_s": 1.0, "met": max(r["ideal_compiled"]["wall_s"], r["hydraulic_compiled"]["wall_s"]) <= 1.0})
-        emit({"robot": name, "row": "paired", **paired_steps(name, 500, a.rounds)})
+        emit({"robot": name, "row": "paired", **paired_steps(name, int(round(a.duration / DT)), a.rounds)})
         if a.batch:
             emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s, rounds=max(1, a.rounds // 2))})
     # table
@@ -452,15 +457,16 @@ def main(argv=None):
                   f" sim-s/s, MuJoCo rollout {r['mujoco_sim_s_per_wall_s']:.1f} sim-s/s (ours / MuJoCo per round "
                   f"{r['ratio_per_round_min']:.2f}-{r['ratio_per_round_max']:.2f}, {r['rounds']} rounds)")
         elif r["row"] == "paired":
-            a1, a2 = r["simulate_over_mj_step"], r["rollout_over_mj_rollout"]
-            print(f"{r['robot']:8} {'paired':14} {str(r['rounds']) + ' alternated rounds':26} simulate {r['simulate_us']:.1f} / "
-                  f"mj_step {r['mj_step_us']:.1f} us (x{a1[0]:.2f}-{a1[2]:.2f}, median {a1[1]:.2f}); rollout "
-                  f"{r['rollout_us']:.1f} / MuJoCo rollout {r['mj_rollout_us']:.1f} us (x{a2[0]:.2f}-{a2[2]:.2f}, median "
-                  f"{a2[1]:.2f})")
+            a1, a2, nr = r["simulate_over_mj_step"], r["loop_over_mj_rollout"], r["rounds"]
+            print(f"{r['robot']:8} {'paired':14} {str(nr) + ' alternated rounds':26} simulate {r['simulate_us']:.1f} / "
+                  f"mj_step {r['mj_step_us']:.1f} us (x{a1[0]:.2f}-{a1[2]:.2f}, median {a1[1]:.2f}, below 1 in "
+                  f"{r['simulate_rounds_below_1']}/{nr}); step loop {r['loop_us']:.1f} / MuJoCo rollout "
+                  f"{r['mj_rollout_us']:.1f} us (x{a2[0]:.2f}-{a2[2]:.2f}, median {a2[1]:.2f}, below 1 in "
+                  f"{r['loop_rounds_below_1']}/{nr})")
         elif r["row"] == "targets":
             print(f"{r['robot']:8} {'target':14} step <= MuJoCo Euler: simulate {'met' if r['step_le_mujoco_euler'] else 'NOT met'}"
                   f", bare step {'met' if r['bare_step_le_mujoco_euler'] else 'NOT met'}"
-                  f"; C loops: rollout <= MuJoCo rollout {'met' if r['rollout_le_mujoco_rollout'] else 'NOT met'}")
+                  f"; C loops: step loop <= MuJoCo rollout {'met' if r['loop_le_mujoco_rollout'] else 'NOT met'}")
 
 
 if __name__ == "__main__":

@@ -69,8 +69,19 @@ def run_ours(robot, spring, q0, v0, duration, repeats):
     }
 
 
+def energy_flag(mjm, on: bool):
+    """Turn MuJoCo's energy computation (``mjENBL_ENERGY``, enabled in the exported MJCF) on or off:
+    off while a step is timed (p2us-pin's timed loop computes no energy either: its energies are
+    evaluated after the run), on for the instrumented run that measures the drift (~2 % of a
+    MuJoCo step here)."""
+    bit = int(mujoco.mjtEnableBit.mjENBL_ENERGY)
+    mjm.opt.enableflags = (mjm.opt.enableflags | bit) if on else (mjm.opt.enableflags & ~bit)
+    return mjm
+
+
 def run_mujoco(robot, spring, q0, v0, duration, repeats, integrator, solref=None, solimp=None):
     mjm = mujoco.MjModel.from_xml_string(mjcf_from_robot(robot, spring, integrator, solref, solimp))
+    energy_flag(mjm, False)
     mjd = mujoco.MjData(mjm)
     qpos0, qvel0 = mj_state_from_pin(robot, mjm, q0, v0)
     n = int(round(duration / DT))
@@ -89,6 +100,7 @@ def run_mujoco(robot, spring, q0, v0, duration, repeats, integrator, solref=None
         for _ in range(n):
             mujoco.mj_step(mjm, mjd)
         walls.append((time.perf_counter() - t0) / n)
+    energy_flag(mjm, True)
     reset()  # instrumented run: closure error and energy at every step
     err = np.empty(n + 1)
     E = np.empty(n + 1)
