@@ -7,9 +7,12 @@ peer measured in the same process, with ideal force actuators. The hydraulic mod
 (``rate``, ``force``, ``project``) and the controller call are timed in place (wall clock); "dynamics" is the rest of
 the step (constrained dynamics, projection onto the loops, the nominal model's reduced terms for the
 controllers that consume them, logging). ``cpu_s`` is the process time: on a shared machine wall / cpu says how much of the wall time
-was waiting for a core. Prints one JSON object per line.
+was waiting for a core. Each run on both backends (``--backends``): interpreted, and compiled (the
+hydraulic states integrated inside the generated step, so ``rate`` is not called there and
+"hydraulics" is the Python ``force`` logged per step and ``project``). Prints one JSON object per line.
 
-Run: ``PYTHONPATH=. python benchmarks/bench_stewart.py [--duration 10] [--controllers "Type II" "PD+G"]``.
+Run: ``PYTHONPATH=. python benchmarks/bench_stewart.py [--duration 10] [--controllers "Type II" "PD+G"]
+[--backends interpreted compiled]``.
 """
 
 from __future__ import annotations
@@ -43,9 +46,11 @@ def _timed(obj, name, acc):
     setattr(obj, name, wrapper)
 
 
-def run(cfg, nominal, ref, designs, label, mode, duration):
+def run(cfg, nominal, ref, designs, label, mode, duration, backend):
     i = next(k for k, c in enumerate(cfg.controllers) if c.display == label)
     plant = build.plant(cfg, nominal, cfg.plants[0])
+    for rb in (plant, nominal):
+        rb.set_backend(backend)
     act, hp = build.actuation(cfg, mode, build.half_stroke(nominal))
     ctrl = build.controller(cfg, mode, cfg.controllers[i], i, nominal.na, designs.get(i), hp)
     hyd, con = [0.0], [0.0]
@@ -57,10 +62,10 @@ def run(cfg, nominal, ref, designs, label, mode, duration):
     v0 = plant.velocity_from_actuated(q0, r0.va)
     t0, c0 = time.perf_counter(), time.process_time()
     log = simulate(plant, ctrl, duration, cfg.simulation.dt, q0, v0, control_dt=cfg.simulation.control_dt,
-                   nominal=nominal, reference=ref, actuation=act)
+                   nominal=nominal, reference=ref, actuation=act, backend=backend)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     steps = len(log.t) - 1
-    return {"controller": label, "mode": mode, "sim_s": duration, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
+    return {"controller": label, "mode": mode, "backend": log.meta["backend"], "sim_s": duration, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
             "real_time_factor": round(wall / duration, 3), "us_per_step": round(1e6 * wall / steps, 1),
             "hydraulics_s": round(hyd[0], 3), "controller_s": round(con[0], 3),
             "dynamics_s": round(wall - hyd[0] - con[0], 3), "leg_rms_mm": round(1e3 * float(np.sqrt(np.mean(
@@ -71,6 +76,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--controllers", nargs="+", default=["Type II", "PD+G"])
+    ap.add_argument("--backends", nargs="+", default=["interpreted", "compiled"], choices=["interpreted", "compiled"])
     a = ap.parse_args()
     cfg = load_config(ROOT / "configs" / "stewart_sine.toml")
     nominal = build.nominal_robot(cfg)
@@ -78,9 +84,10 @@ def main() -> None:
     ref = build.leg_reference(nominal, build.trajectory(cfg, geom), cfg)
     designs, _ = build.designs(cfg, nominal, ref)
     print(json.dumps({"machine": platform.node(), "python": platform.python_version(), "plant": cfg.plants[0].name}))
-    for label in a.controllers:
-        for mode in ("hydraulic", "ideal"):
-            print(json.dumps(run(cfg, nominal, ref, designs, label, mode, a.duration)), flush=True)
+    for backend in a.backends:
+        for label in a.controllers:
+            for mode in ("hydraulic", "ideal"):
+                print(json.dumps(run(cfg, nominal, ref, designs, label, mode, a.duration, backend)), flush=True)
 
 
 if __name__ == "__main__":
