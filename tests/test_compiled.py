@@ -146,6 +146,35 @@ def test_other_robots_terms_and_conservation(name):
     _check_conservative(ref, log, spring, q0, va, every=500 if dur == 10.0 else 200)
 
 
+def test_step_loop_runs_the_steps_of_the_stepper_and_refuses_bad_arrays(p2us_fast):
+    """The C step loop writes the states the stepper's steps give, bit for bit (held efforts, a log's
+    rows), stops after the first failing step when asked, and refuses arrays it cannot use in one line."""
+    _, spring, q0, v0, _ = _setup("p2us")
+    cd = p2us_fast._fast.cd
+    cd.set_spring(spring.k, spring.rest)
+    cd.set_limits()
+    n, u0 = 50, v0[p2us_fast.idx_vi]
+    F = np.full((3, cd.na), 0.2)
+    Q, V, U, CH = np.empty((n + 1, cd.nq)), np.empty((n + 1, cd.nv)), np.empty((n + 1, cd.ni)), np.empty((n, 2))
+    Q[0], U[0] = q0, u0
+    st = cd.stepper(q0, u0, 1e-3)
+    st.F[...] = F
+    want_q = np.array([st.advance()[0].copy() for _ in range(n)])
+    loop = cd.step_loop()
+    assert loop.run(n, Q, V, U, CH, F) == n
+    np.testing.assert_array_equal(Q[1:], want_q)
+    assert 0.0 <= loop.worst[0] < 1e-12 and loop.worst[0] == CH[:, 0].max()
+    res = CH[:, 0].copy()
+    tol = 0.999 * float(res.max())  # (the first step with the largest residual fails)
+    first = int(np.argmax(res > tol))
+    passed = loop.run(n, Q, V, U, CH, F, stop=True, tol=tol)
+    assert passed == first < n and CH[passed, 0] == res[first]
+    with pytest.raises(ValueError, match="step loop: an array of"):
+        loop.run(n, Q[:10], V, U, CH, F)  # (too few rows for n steps)
+    with pytest.raises(ValueError, match="C-contiguous float64"):
+        loop.run(n, Q, V[:, ::2], U, CH, F)
+
+
 def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
     """Batch of 3 plants with their own inertias (the step loop plant by plant) = each plant simulated alone."""
     _, spring, q0, v0, _ = _setup("p2us")
