@@ -64,7 +64,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "17"
+CODE_VERSION = "18"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O3 -march=native: 5-10 % faster steps than -O2 here (alternated rounds), the same compile time;
 #: -O2 ~20 % faster than -O1, compile ~1.5x longer; -fno-semantic-interposition lets the compiler inline
@@ -665,6 +665,42 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
         S[vd, :] = -X[:, :ni]
         return S, (None if extra is None else -X[:, ni:]), fac
 
+    free_flyers = [k for k in range(1, T.nj) if T.kinds[k][0] not in ("revolute", "prismatic")]
+
+    def loop_factor(Jcon, R, t, pts):
+        """The :class:`BlockFactor` of the dependent block; where its shared columns are the six of one
+        free-flyer joint k (a floating platform), their product with the shared unknowns x_s is applied
+        as the rigid motion it is: per closing point p in k's subtree, R_k x_lin + (R_k x_ang) x (p - t_k)
+        (two 3 x 3 products for all loops, then a cross product per point, instead of a 3 x 6 product
+        per loop)."""
+        fac = BlockFactor(Jcon[:, vd])
+        if fac.dense or not fac.shared:
+            return fac
+        cols = [vd[c] for c in fac.shared]
+        for k in free_flyers:
+            iv = m.joints[k].idx_v
+            if cols != list(range(iv, iv + 6)):
+                continue
+            ends_in = [[(sgn, p_) for sgn, e, p_ in ((-1.0, e1, p1), (1.0, e2, p2)) if k in T.supports(e.joint)]
+                       for (e1, e2), (p1, p2) in zip(ends, pts)]
+
+            def apply(xs, k=k, ends_in=ends_in):
+                a, w = ca.mtimes(R[k], xs[:3, :]), ca.mtimes(R[k], xs[3:, :])
+                out = []
+                for pe in ends_in:
+                    acc = None
+                    for sgn, p_ in pe:
+                        d = p_ - t[k]
+                        rows = ca.horzcat(*[cross(w[:, c], d) for c in range(xs.shape[1])])
+                        term = a + rows if sgn > 0 else -(a + rows)
+                        acc = term if acc is None else acc + term
+                    out.append(acc)
+                return out
+
+            fac.shared_apply = apply
+            break
+        return fac
+
     def point_bias(ov, oa, j, p):
         """Classical acceleration of world point p on body j for the body acceleration oa (at origin)."""
         w = ov[j][3:]
@@ -755,6 +791,7 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     dJcols = [None] + [motion_cross(ov[j] if m.joints[j].nv > 1 else ov[m.parents[j]], Jc[j])
                        for j in range(1, T.nj)]
     r, Jcon, pts = loops(R, t, Jc)
+    fac = loop_factor(Jcon, R, t, pts)
     # dJ_c: per closing point, columns dJlin + dJang x p + Jang x pdot
     dJrows = []
     for (e1, e2), (p1, p2) in zip(ends, pts):
@@ -769,7 +806,7 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
                     blk[:, jm.idx_v + c] += sgn * (d[:3] + cross(d[3:], pp) + cross(col[3:], pdot))
         dJrows.append(blk)
     dJcon = ca.vertcat(*dJrows)
-    S, _, fac = null_space(Jcon)
+    S, _, fac = null_space(Jcon, fac=fac)
     Sd = ca.SX(nv, ni)
     Sd[vd, :] = -fac.solve(ca.mtimes(dJcon, S))
     # joint space, then projected: M_r = S^T M S, G_r = S^T g, C_r = S^T (M Sdot + C S) with Pinocchio's
@@ -860,7 +897,7 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     fs = ca.SX.sym("f", na)
     R, t, Jc = T.kinematics(qs)
     _, Jcon, pts = loops(R, t, Jc)
-    fac = BlockFactor(Jcon[:, vd])
+    fac = loop_factor(Jcon, R, t, pts)
     Sx, _, _ = null_space(Jcon, fac=fac)
     vs = ca.mtimes(Sx, us)
     ov = T.velocities(Jc, vs)
@@ -945,8 +982,8 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     qq = predict(dqa, 0.5 * hh * hh)
     for it in range(final_newton):
         R, t, Jc = T.kinematics(qq)
-        rr, Jcon, _ = loops(R, t, Jc)
-        fac = BlockFactor(Jcon[:, vd])
+        rr, Jcon, npts = loops(R, t, Jc)
+        fac = loop_factor(Jcon, R, t, npts)
         dv = ca.SX(nv, 1)
         if it == 0:
             # v+ = S u+ as one more right-hand side of the same solve: v_d = -Jd^-1 Ji u+ (S itself
@@ -1111,6 +1148,9 @@ class BlockFactor:
 
         self.A = A
         self.dense = True
+        #: optional ``f(x_s) -> [P_l x_s per loop]`` (3 x k each, None for a loop without shared columns):
+        #: the shared columns' product applied by its structure (see ``build_functions``' loop_factor)
+        self.shared_apply = None
         n = A.shape[0]
         if n % 3 or A.shape[1] != n:
             return
@@ -1170,9 +1210,13 @@ class BlockFactor:
                     rhs.append(ca.mtimes(nrm.T, B[R, :]))
             xs = ca.mtimes(self.Ainv, ca.vertcat(*rhs))
             X[self.shared, :] = xs
-        for R, K, nrm, Dp, P in self.blocks:
+        Pxs = None
+        if xs is not None:
+            Pxs = self.shared_apply(xs) if self.shared_apply is not None else \
+                [None if P is None else ca.mtimes(P, xs) for R, K, nrm, Dp, P in self.blocks]
+        for (R, K, nrm, Dp, P), px in zip(self.blocks, Pxs or [None] * len(self.blocks)):
             if K:
-                r = B[R, :] if xs is None else B[R, :] - ca.mtimes(P, xs)
+                r = B[R, :] if px is None else B[R, :] - px
                 X[K, :] = ca.mtimes(Dp, r)
         return X
 
