@@ -24,6 +24,8 @@ transition_pressure).
 
 from __future__ import annotations
 
+from math import sqrt
+
 import numpy as np
 
 from .base import Controller
@@ -58,39 +60,43 @@ class ValveForceLoop(Controller):
         if hasattr(self.outer, "reset"):
             self.outer.reset()
         self._fd_prev = None
-        self._dfd = 0.0
+        self._dfd = None  # the filtered F_d' per leg (zero until two ticks have passed)
         self._xv_prev = None
         self.Fd = None
 
-    def _f(self, dp):
-        return dp / np.sqrt(np.sqrt(dp * dp + self.pt * self.pt))
-
     def compute(self, t, dt, state, terms, ref):
+        # per leg in Python floats: the same IEEE operations as the array form, ~4x cheaper for six legs
         Fd = np.asarray(self.outer(t, state, terms, ref), float)
         self.Fd = Fd
         n = len(Fd)
-        xa = state.xa
-        P1, P2 = xa[n:2 * n], xa[2 * n:3 * n]
-        y, yd = state.qa, state.va
+        fd, xa, y, yd = Fd.tolist(), state.xa.tolist(), state.qa.tolist(), state.va.tolist()
+        A1, A2, beta, Vd, h, kappa = self.A1, self.A2, self.beta, self.Vd, self.h, self.kappa
+        Ps, Pr, pt2 = self.Ps, self.Pr, self.pt * self.pt
+        bCL, bKq, A1s, A2s = beta * self.CL, beta * self.Kq, A1 * A1, A2 * A2
+        dfd = self._dfd if self._dfd is not None else [0.0] * n
         if self.dfd and self._fd_prev is not None and dt > 0:
             a = dt / (self.dfd_tau + dt)
-            self._dfd = self._dfd + a * ((Fd - self._fd_prev) / dt - self._dfd)
-        self._fd_prev = Fd
-        A1, A2, beta = self.A1, self.A2, self.beta
-        V1, V2 = self.Vd + A1 * (self.h + y), self.Vd + A2 * (self.h - y)
-        F = A1 * P1 - A2 * P2
-        N = (self._dfd if self.dfd else 0.0) - self.kappa * (F - Fd) + beta * (A1 * A1 / V1 + A2 * A2 / V2) * yd \
-            + beta * self.CL * (P1 - P2) * (A1 / V1 + A2 / V2)
-        f = self._f
-        gp = beta * self.Kq * (A1 * f(self.Ps - P1) / V1 + A2 * f(P2 - self.Pr) / V2)
-        gn = beta * self.Kq * (A1 * f(P1 - self.Pr) / V1 + A2 * f(self.Ps - P2) / V2)
-        g = np.where(N >= 0, gp, gn)
-        xv = N / np.maximum(g, 1e-12)
+            dfd = self._dfd = [d + a * ((f - p) / dt - d) for d, f, p in zip(dfd, fd, self._fd_prev)]
+        self._fd_prev = fd
+        xv = []
+        try:
+            for i in range(n):
+                P1, P2, yi = xa[n + i], xa[2 * n + i], y[i]
+                V1, V2 = Vd + A1 * (h + yi), Vd + A2 * (h - yi)
+                F = A1 * P1 - A2 * P2
+                N = ((dfd[i] if self.dfd else 0.0) - kappa * (F - fd[i]) + beta * (A1s / V1 + A2s / V2) * yd[i]
+                     + bCL * (P1 - P2) * (A1 / V1 + A2 / V2))
+                d1, d2 = (Ps - P1, P2 - Pr) if N >= 0 else (P1 - Pr, Ps - P2)  # the lands that open for sgn N
+                g = bKq * (A1 * (d1 / sqrt(sqrt(d1 * d1 + pt2))) / V1 + A2 * (d2 / sqrt(sqrt(d2 * d2 + pt2))) / V2)
+                xv.append(N / (1e-12 if g < 1e-12 else g))  # (a NaN g stays NaN)
+        except ZeroDivisionError:  # (a degenerate state: the array form's inf / NaN, reported by the run)
+            return np.full(n, np.nan)
         u = xv
         if self.lead > 0 and self._xv_prev is not None and dt > 0:
-            u = xv + self.lead * (xv - self._xv_prev) / dt
+            lead = self.lead
+            u = [x + lead * (x - p) / dt for x, p in zip(xv, self._xv_prev)]
         self._xv_prev = xv
-        return u
+        return np.array(u)
 
     def params(self) -> dict:
         out = dict(self.outer.params()) if hasattr(self.outer, "params") else {}

@@ -149,3 +149,43 @@ def test_force_loop_inverts_the_chamber_equations():
         r = act.rate(0.0, y, yd, xa, u)
         dF = hp.A1 * r[6:12] - hp.A2 * r[12:]
         np.testing.assert_allclose(dF, -kappa * (F - Fd), rtol=1e-9, atol=1e-3)
+
+
+def test_force_loop_rate_filter_and_spool_lead():
+    """F_d a ramp of slope r: the filtered rate after k ticks is r (1 - (1 - a)^(k-1)), a = dt / (tau + dt), and
+    the plant's pressure rates give dF/dt = that rate - kappa (F - F_d); the lead adds tau_l (x_v - x_v,prev) / dt
+    to the command of the same loop without it."""
+    hp = HydraulicParams()
+    rng = np.random.default_rng(SEED + 2)
+    act = HydraulicActuation(hp)
+    act._iq = act._iv = np.arange(6)
+    act.n = 6
+    kappa, tau, lead, dt, r = 150.0, 2e-3, 1.5e-3, 1e-3, rng.uniform(-2e5, 2e5, 6)
+    y, yd = rng.uniform(-0.2, 0.2, 6), rng.uniform(-0.3, 0.3, 6)
+    P1, P2 = rng.uniform(4e6, 17e6, 6), rng.uniform(4e6, 17e6, 6)
+    F = hp.A1 * P1 - hp.A2 * P2
+    xa = np.concatenate([np.zeros(6), P1, P2])
+
+    class Outer:
+        consumes = "none"
+
+        def __call__(self, t, state, terms, ref):
+            return F + 500.0 + r * t
+
+    plain = ValveForceLoop(Outer(), hp.record(), kappa, dfd=True, dfd_tau=tau)
+    led = ValveForceLoop(Outer(), hp.record(), kappa, dfd=True, dfd_tau=tau, lead=lead)
+    a = dt / (tau + dt)
+    prev = None
+    for k in range(1, 9):
+        t = (k - 1) * dt
+        st = State(t, y, yd, y, yd, xa.copy())
+        u, ul = plain(t, st, None, None), led(t, st, None, None)
+        rate = r * (1.0 - (1.0 - a) ** (k - 1))
+        x = xa.copy()
+        x[:6] = u
+        g = act.rate(t, y, yd, x, u)
+        dF = hp.A1 * g[6:12] - hp.A2 * g[12:]
+        np.testing.assert_allclose(dF, rate - kappa * (F - (F + 500.0 + r * t)), rtol=1e-9, atol=1e-3)
+        want = u if prev is None else u + lead * (u - prev) / dt
+        np.testing.assert_allclose(ul, want, rtol=1e-12, atol=1e-15)
+        prev = u

@@ -265,15 +265,23 @@ class HydraulicActuation(_LegActuation):
         n = self.n
         A1, A2, b = self._c[3], self._c[4], self._c[9]
         y, yd = q[self._iq], v[self._iv]
-        return A1 * xa[n:2 * n] - A2 * xa[2 * n:] - b * yd + self.stops.force(y, yd)
+        ys = self.stops.ys
+        if any(abs(x) - ys > 0 for x in y.tolist()):  # a cushion engaged
+            return A1 * xa[n:2 * n] - A2 * xa[2 * n:] - b * yd + self.stops.force(y, yd)
+        # (in Python floats, the same operations, + 0.0 the cushions' zero: ~3x cheaper for six legs)
+        x, w = xa.tolist(), yd.tolist()
+        return np.array([A1 * x[n + i] - A2 * x[2 * n + i] - b * w[i] + 0.0 for i in range(n)])
 
     def project(self, t, dt, xa):
         Ps, Pr = self._c[0], self._c[1]
         n = self.n
-        P = xa[n:].reshape(2, n).T
-        hi, lo = P > Ps, P < Pr
         self.steps += 1
         self.dt = dt
+        pl = xa[n:].tolist()
+        if Pr <= min(pl) and max(pl) <= Ps:  # (min / max skip a NaN or return it and fail: as before either way)
+            return xa
+        P = xa[n:].reshape(2, n).T
+        hi, lo = P > Ps, P < Pr
         if hi.any() or lo.any():
             self.relief += hi
             self.cavitation += lo
