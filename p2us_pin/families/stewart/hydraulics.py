@@ -110,6 +110,11 @@ class EndStops:
     def __init__(self, position: float, stiffness: float, damping: float):
         self.ys, self.k, self.c = float(position), float(stiffness), float(damping)
 
+    def engaged(self, y) -> bool:
+        """Whether a cushion acts (|y| > y_s on a leg); in Python floats, ~5x cheaper than the array test."""
+        ys = self.ys
+        return any(abs(x) - ys > 0 for x in y.tolist())
+
     def force(self, y, yd):
         pen = np.abs(y) - self.ys
         if not (pen > 0).any():
@@ -160,7 +165,9 @@ class IdealLegActuation(_LegActuation):
         return np.zeros(0)
 
     def force(self, t, q, v, xa, u):
-        return np.minimum(np.maximum(u, -self.limit), self.limit) + self.stops.force(q[self._iq], v[self._iv])
+        y = q[self._iq]
+        sat = np.minimum(np.maximum(u, -self.limit), self.limit)
+        return sat + (self.stops.force(y, v[self._iv]) if self.stops.engaged(y) else 0.0)
 
     def rate(self, t, q, v, xa, u):
         return xa
@@ -265,8 +272,7 @@ class HydraulicActuation(_LegActuation):
         n = self.n
         A1, A2, b = self._c[3], self._c[4], self._c[9]
         y, yd = q[self._iq], v[self._iv]
-        ys = self.stops.ys
-        if any(abs(x) - ys > 0 for x in y.tolist()):  # a cushion engaged
+        if self.stops.engaged(y):
             return A1 * xa[n:2 * n] - A2 * xa[2 * n:] - b * yd + self.stops.force(y, yd)
         # (in Python floats, the same operations, + 0.0 the cushions' zero: ~3x cheaper for six legs)
         x, w = xa.tolist(), yd.tolist()
