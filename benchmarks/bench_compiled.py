@@ -12,7 +12,8 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
   mechanism, spring and initial state; ratios to MuJoCo Euler;
   loop error (largest closing-point distance, m) and energy drift ``max|E - E0| / max(KE)``.
   MuJoCo is timed with its energy computation off (``p2us_mujoco.energy_flag``; ~2 % of its step),
-  as our timed loops compute none, and on for the drift;
+  as our timed loops compute none, and on for the drift; the output arrays of both C loops (ours,
+  ``mujoco.rollout``'s) are made before the clock;
 * ``reduced_terms``: µs per call, interpreted and compiled (seeded random consistent states), and
   the compiled C call with its input and output copies (``terms_block``);
 * ``compile``: seconds to generate + compile the library into an empty cache, and to load it from the
@@ -27,9 +28,11 @@ Rows (one JSON object per line, then a table), on the conservative set-up of ben
 * ``batch``: 64 plants with seeded inertia factors U[0.7, 1.3], each stepped ``--batch-s`` simulated
   seconds (``compiled.batch_stepper``: the step loop plant by plant, one C call each,
   one library, per-plant inertias, one thread), against
-  ``mujoco.rollout`` of 64 copies, alternated over rounds; throughput in simulated seconds per wall second;
+  ``mujoco.rollout`` of 64 copies, alternated over rounds (in swapped order every other round);
+  throughput in simulated seconds per wall second;
 * ``paired``: the compiled passive ``simulate`` against a Python loop of ``mj_step`` (Euler), and the
-  step loop against ``mujoco.rollout`` of one copy, alternated over ``--rounds`` rounds of
+  step loop against ``mujoco.rollout`` of one copy, alternated (in swapped order every other round)
+  over ``--rounds`` rounds of
   ``--duration`` simulated seconds (each side's best round, the range and median of the per-round
   ratios, the ratio least affected by the shared machine's slow spells, and the rounds below 1).
 
@@ -60,7 +63,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import p2us_pin as pp  # noqa: E402
 from p2us_pin.core import compiled as C  # noqa: E402
-from p2us_mujoco import energy_flag  # noqa: E402  (MuJoCo timed without its energy computation)
+from p2us_mujoco import energy_flag, mjcf_from_robot  # noqa: E402  (MuJoCo timed without its energy computation)
 
 SETUPS = {
     "p2us": (np.array([0.01, -0.01, -0.30]), 300.0, 0.05 * np.array([1.0, -0.5, 0.3])),
@@ -117,41 +120,65 @@ def loop_arrays(cd, q0, u0, n):
     return Q, V, U, np.empty((n, 2)), np.zeros((3, cd.na))
 
 
-def loop_step(fast, q0, v0, spring, n, repeats):
-    """µs per step of the C step loop alone (all n steps in one call, every step's state written)."""
+def timed_loop(fast, q0, v0, spring, n):
+    """Seconds per step of one n-step run of the C step loop (all steps in one call, every step's state
+    written into arrays made before the clock)."""
     cd = fast.cd
     cd.set_spring(spring.k, spring.rest)
     cd.set_limits()
     cd._sh[0] = DT
     loop = cd.step_loop()
-    out = []
-    for _ in range(repeats):
-        arrays = loop_arrays(cd, q0, v0[fast.robot.idx_vi], n)
-        t0 = time.perf_counter()
-        loop.run(n, *arrays)
-        out.append((time.perf_counter() - t0) / n)
-        assert loop.worst[0] < 1e-9
+    arrays = loop_arrays(cd, q0, v0[fast.robot.idx_vi], n)
+    t0 = time.perf_counter()
+    loop.run(n, *arrays)
+    dt = (time.perf_counter() - t0) / n
+    assert loop.worst[0] < 1e-9
+    return dt
+
+
+def loop_step(fast, q0, v0, spring, n, repeats):
+    """µs per step of the C step loop alone."""
+    out = [timed_loop(fast, q0, v0, spring, n) for _ in range(repeats)]
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
 
-def mujoco_rollout_step(robot, spring, q0, v0, n, repeats):
-    """µs per step of ``mujoco.rollout`` of one copy, Euler (MuJoCo's C loop, state recorded per step)."""
+def mujoco_model(robot, spring, q0, v0):
+    """MuJoCo's model of the same mechanism (energy off), its data at (q0, v0) after ``mj_forward``, the
+    (qpos, qvel) of that state and its full physics state (1, nstate) for ``mujoco.rollout``."""
     import mujoco
-    from mujoco import rollout
 
     from p2us_pin.core import mjcf
 
-    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
+    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf_from_robot(robot, spring)), False)
     d = mujoco.MjData(mjm)
-    d.qpos[:], d.qvel[:] = mjcf.mujoco_state(robot, mjm, q0, v0)
+    qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
+    d.qpos[:], d.qvel[:] = qpos, qvel
     mujoco.mj_forward(mjm, d)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     st = np.zeros((1, mujoco.mj_stateSize(mjm, spec)))
     mujoco.mj_getState(mjm, d, st[0], spec)
+    return mjm, d, qpos, qvel, st
+
+
+def rollout_outputs(mjm, nbatch, n):
+    """The output arrays of ``mujoco.rollout`` (state, sensordata), made before the clock as ours are."""
+    import mujoco
+
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    return {"state": np.empty((nbatch, n, mujoco.mj_stateSize(mjm, spec))),
+            "sensordata": np.empty((nbatch, n, mjm.nsensordata))}
+
+
+def mujoco_rollout_step(robot, spring, q0, v0, n, repeats):
+    """µs per step of ``mujoco.rollout`` of one copy, Euler (MuJoCo's C loop, state recorded per step)."""
+    from mujoco import rollout
+
+    mjm, d, _, _, st = mujoco_model(robot, spring, q0, v0)
+    outs = rollout_outputs(mjm, 1, n)
     out = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        rollout.rollout(mjm, d, st, nstep=n)
+        rollout.rollout(mjm, d, st, nstep=n, **outs)
         out.append((time.perf_counter() - t0) / n)
     return 1e6 * float(np.median(out)), 1e6 * float(np.min(out))
 
@@ -236,6 +263,8 @@ def stewart_maneuver(duration, label="Type II"):
     """The 10 s run of configs/stewart_sine.toml (heavy plant, ``label``'s law at 1 kHz, nominal model for the
     design) in each actuation mode of the config (ideal legs with end stops, hydraulic legs) on both
     backends (compiled: plant and controller model, as ``[simulation] backend = "compiled"`` runs them)."""
+    from bench_stewart import prepare
+
     from p2us_pin.core.config.loader import load_config
     from p2us_pin.core.simulate import simulate
     from p2us_pin.families.stewart import build
@@ -245,22 +274,10 @@ def stewart_maneuver(duration, label="Type II"):
     nominal = build.nominal_robot(cfg)
     ref = build.leg_reference(nominal, build.trajectory(cfg, StewartGeometry(nominal)), cfg)
     designs, _ = build.designs(cfg, nominal, ref)
-    i = next(k for k, c in enumerate(cfg.controllers) if c.display == label)
     out = {}
     for mode in ("ideal", "hydraulic"):
         for backend in ("interpreted", "compiled"):
-            nominal = build.nominal_robot(cfg)
-            plant = build.plant(cfg, nominal, cfg.plants[0])
-            if backend == "compiled":
-                nominal.set_backend("compiled")
-                plant.set_backend("compiled")
-            act, hp = build.actuation(cfg, mode, build.half_stroke(nominal))
-            ctrl = build.controller(cfg, mode, cfg.controllers[i], i, nominal.na, designs.get(i), hp)
-            if backend == "compiled":  # (built or loaded before the clock starts, as the other rows)
-                C.compiled_for(plant, actuation=act.symbolic(plant))
-            r0 = ref(0.0)
-            q0 = plant.assemble(r0.qa)
-            v0 = plant.velocity_from_actuated(q0, r0.va)
+            plant, ctrl, act, q0, v0 = prepare(cfg, nominal, ref, designs, label, mode, backend)
             t0 = time.perf_counter()
             log = simulate(plant, ctrl, duration, cfg.simulation.dt, q0, v0, control_dt=cfg.simulation.control_dt,
                            nominal=nominal, reference=ref, actuation=act, backend=backend)
@@ -272,10 +289,7 @@ def stewart_maneuver(duration, label="Type II"):
 
 def batch(name, n_plants, sim_s, seed=11, rounds=3):
     """Throughput (simulated s per wall s) of n_plants compiled plants vs MuJoCo rollout of n copies."""
-    import mujoco
     from mujoco import rollout
-
-    from p2us_pin.core import mjcf
 
     robot, spring, q0, v0 = setup(name)
     rng = np.random.default_rng(seed)
@@ -283,17 +297,11 @@ def batch(name, n_plants, sim_s, seed=11, rounds=3):
               for _ in range(n_plants)]
     n = int(round(sim_s / DT))
     bs = C.batch_stepper(plants)  # the step loop plant by plant (one C call each)
-    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
-    d = mujoco.MjData(mjm)
-    qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
-    d.qpos[:], d.qvel[:] = qpos, qvel
-    mujoco.mj_forward(mjm, d)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    st = np.zeros(mujoco.mj_stateSize(mjm, spec))
-    mujoco.mj_getState(mjm, d, st, spec)
+    mjm, d, _, _, st = mujoco_model(robot, spring, q0, v0)
     init = np.tile(st, (n_plants, 1))
+    outs = rollout_outputs(mjm, n_plants, n)
     ours, mj = [], []
-    for _ in range(rounds):  # alternated, so that a slow spell of the shared machine hits both sides
+    def run_ours():
         bs.k[:], bs.rest[:] = spring.k, spring.rest
         bs.q[:] = q0
         bs.u[:] = v0[robot.idx_vi]
@@ -301,9 +309,15 @@ def batch(name, n_plants, sim_s, seed=11, rounds=3):
         bs.run(n, DT)
         ours.append(time.perf_counter() - t0)
         assert np.all(bs.max_residual < 1e-9), bs.max_residual.max()
+
+    def run_mj():
         t0 = time.perf_counter()
-        rollout.rollout(mjm, d, init, nstep=n)
+        rollout.rollout(mjm, d, init, nstep=n, **outs)
         mj.append(time.perf_counter() - t0)
+
+    for r in range(rounds):  # alternated, in swapped order every other round (a slow spell hits both sides)
+        for side in ((run_ours, run_mj) if r % 2 == 0 else (run_mj, run_ours)):
+            side()
     ratio = np.array(mj) / np.array(ours)  # throughput ours / MuJoCo, per round
     return {"plants": n_plants, "sim_s_each": sim_s, "rounds": rounds, "ours_wall_s": min(ours), "mujoco_wall_s": min(mj),
             "ours_sim_s_per_wall_s": n_plants * sim_s / min(ours), "mujoco_sim_s_per_wall_s": n_plants * sim_s / min(mj),
@@ -317,40 +331,36 @@ def paired_steps(name, n, rounds):
     import mujoco
     from mujoco import rollout
 
-    from p2us_pin.core import mjcf
-
     robot, spring, q0, v0 = setup(name)
     fast = pp.load_robot(name).set_backend("compiled")
-    mjm = energy_flag(mujoco.MjModel.from_xml_string(mjcf.mjcf_string(robot, spring=spring, timestep=DT)), False)
-    d = mujoco.MjData(mjm)
-    qpos, qvel = mjcf.mujoco_state(robot, mjm, q0, v0)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d.qpos[:], d.qvel[:] = qpos, qvel
-    mujoco.mj_forward(mjm, d)
-    st = np.zeros((1, mujoco.mj_stateSize(mjm, spec)))
-    mujoco.mj_getState(mjm, d, st[0], spec)
-    cd = fast._fast.cd
+    mjm, d, qpos, qvel, st = mujoco_model(robot, spring, q0, v0)
+    outs = rollout_outputs(mjm, 1, n)
     out = {k: [] for k in ("simulate", "mj_step", "loop", "mj_rollout")}
-    for _ in range(rounds):
+
+    def run_simulate():
         log = pp.simulate(fast, None, n * DT, DT, q0, v0, spring=spring)
         out["simulate"].append(log.wall_s / log.meta["steps"])
+
+    def run_mj_step():
         d.qpos[:], d.qvel[:] = qpos, qvel
         mujoco.mj_forward(mjm, d)
         t0 = time.perf_counter()
         for _ in range(n):
             mujoco.mj_step(mjm, d)
         out["mj_step"].append((time.perf_counter() - t0) / n)
-        cd.set_spring(spring.k, spring.rest)
-        cd.set_limits()
-        cd._sh[0] = DT
-        loop = cd.step_loop()
-        arrays = loop_arrays(cd, q0, v0[robot.idx_vi], n)
+
+    def run_loop():
+        out["loop"].append(timed_loop(fast._fast, q0, v0, spring, n))
+
+    def run_mj_rollout():
         t0 = time.perf_counter()
-        loop.run(n, *arrays)
-        out["loop"].append((time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        rollout.rollout(mjm, d, st, nstep=n)
+        rollout.rollout(mjm, d, st, nstep=n, **outs)
         out["mj_rollout"].append((time.perf_counter() - t0) / n)
+
+    for r in range(rounds):  # each pair in swapped order every other round
+        for pair in ((run_simulate, run_mj_step), (run_loop, run_mj_rollout)):
+            for side in (pair if r % 2 == 0 else pair[::-1]):
+                side()
     o = {k: np.array(v) * 1e6 for k, v in out.items()}
     r1, r2 = o["simulate"] / o["mj_step"], o["loop"] / o["mj_rollout"]
     return {"rounds": rounds, "steps": n, **{f"{k}_us": float(v.min()) for k, v in o.items()},
@@ -387,9 +397,10 @@ def main(argv=None):
         fast = pp.load_robot(name).set_backend("compiled")
         interp = ours(robot, spring, q0, v0, a.duration, a.repeats, "interpreted")
         comp = ours(fast, spring, q0, v0, a.duration, a.repeats, "compiled")
-        bare, bare_min = bare_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
-        roll, roll_min = loop_step(fast._fast, q0, v0, spring, int(a.duration / DT), a.repeats)
-        mjr, mjr_min = mujoco_rollout_step(robot, spring, q0, v0, int(a.duration / DT), a.repeats)
+        n = int(round(a.duration / DT))
+        bare, bare_min = bare_step(fast._fast, q0, v0, spring, n, a.repeats)
+        roll, roll_min = loop_step(fast._fast, q0, v0, spring, n, a.repeats)
+        mjr, mjr_min = mujoco_rollout_step(robot, spring, q0, v0, n, a.repeats)
         mj = {}
         for integ in ("Euler", "RK4"):
             r = run_mujoco(robot, spring, q0, v0, a.duration, a.repeats, integ)
@@ -426,7 +437,7 @@ def main(argv=None):
             emit({"robot": name, "row": "stewart_maneuver", "controller": "Type II", "sim_s": a.abs_duration,
                   **{f"{k}_{kk}": vv for k, v in r.items() for kk, vv in v.items()},
                   "target_s": 1.0, "met": max(r["ideal_compiled"]["wall_s"], r["hydraulic_compiled"]["wall_s"]) <= 1.0})
-        emit({"robot": name, "row": "paired", **paired_steps(name, int(round(a.duration / DT)), a.rounds)})
+        emit({"robot": name, "row": "paired", **paired_steps(name, n, a.rounds)})
         if a.batch:
             emit({"robot": name, "row": "batch", **batch(name, a.batch, a.batch_s, rounds=max(1, a.rounds // 2))})
     # table

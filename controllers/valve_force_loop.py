@@ -73,7 +73,7 @@ class ValveForceLoop(Controller):
         A1, A2, beta, Vd, h, kappa = self.A1, self.A2, self.beta, self.Vd, self.h, self.kappa
         Ps, Pr, pt2 = self.Ps, self.Pr, self.pt * self.pt
         bCL, bKq, A1s, A2s = beta * self.CL, beta * self.Kq, A1 * A1, A2 * A2
-        dfd = self._dfd if self._dfd is not None else [0.0] * n
+        dfd = self._dfd if self._dfd is not None else [0.0] * n  # (zeros without the rate term)
         if self.dfd and self._fd_prev is not None and dt > 0:
             a = dt / (self.dfd_tau + dt)
             dfd = self._dfd = [d + a * ((f - p) / dt - d) for d, f, p in zip(dfd, fd, self._fd_prev)]
@@ -84,7 +84,7 @@ class ValveForceLoop(Controller):
                 P1, P2, yi = xa[n + i], xa[2 * n + i], y[i]
                 V1, V2 = Vd + A1 * (h + yi), Vd + A2 * (h - yi)
                 F = A1 * P1 - A2 * P2
-                N = ((dfd[i] if self.dfd else 0.0) - kappa * (F - fd[i]) + beta * (A1s / V1 + A2s / V2) * yd[i]
+                N = (dfd[i] - kappa * (F - fd[i]) + beta * (A1s / V1 + A2s / V2) * yd[i]
                      + bCL * (P1 - P2) * (A1 / V1 + A2 / V2))
                 d1, d2 = (Ps - P1, P2 - Pr) if N >= 0 else (P1 - Pr, Ps - P2)  # the lands that open for sgn N
                 g = bKq * (A1 * (d1 / sqrt(sqrt(d1 * d1 + pt2))) / V1 + A2 * (d2 / sqrt(sqrt(d2 * d2 + pt2))) / V2)

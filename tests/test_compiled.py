@@ -167,12 +167,16 @@ def test_step_loop_runs_the_steps_of_the_stepper_and_refuses_bad_arrays(p2us_fas
     res = CH[:, 0].copy()
     tol = 0.999 * float(res.max())  # (the first step with the largest residual fails)
     first = int(np.argmax(res > tol))
+    Q[1:], CH[:] = np.nan, np.nan  # (the rows past the failing step must stay untouched)
     passed = loop.run(n, Q, V, U, CH, F, stop=True, tol=tol)
     assert passed == first < n and CH[passed, 0] == res[first]
-    with pytest.raises(ValueError, match="step loop: an array of"):
-        loop.run(n, Q[:10], V, U, CH, F)  # (too few rows for n steps)
-    with pytest.raises(ValueError, match="C-contiguous float64"):
-        loop.run(n, Q, V[:, ::2], U, CH, F)
+    assert passed + 2 <= n  # (rows left after the stop)
+    np.testing.assert_array_equal(Q[1:passed + 2], want_q[:passed + 1])
+    assert np.isnan(Q[passed + 2:]).all() and np.isnan(CH[passed + 1:]).all()
+    for bad in ((Q[:10], V), (Q, V[:, ::2])):  # (too few rows for n steps; not C-contiguous)
+        with pytest.raises(ValueError, match="step loop: an array of .* C-contiguous float64") as exc:
+            loop.run(n, bad[0], bad[1], U, CH, F)
+        assert "\n" not in str(exc.value)
 
 
 def test_batch_stepper_equals_plant_by_plant_steps(p2us_fast):
@@ -223,34 +227,47 @@ class _Wave:
         return np.hstack(cols) if t.ndim else np.array(cols)
 
 
-@pytest.mark.parametrize("case", ["free", "disturbed", "progress", "leaves range", "residual"])
+class _Kick(_Wave):
+    """A time-only disturbance that switches on at t = 2.5 s (a jump of the loop residual there)."""
+
+    def __call__(self, t, qa=None, va=None):
+        t = np.asarray(t, float)
+        on = 40.0 * (t > 2.5)
+        cols = (on, 0.5 * on, -0.3 * on)
+        return np.hstack(cols) if t.ndim else np.array(cols)
+
+
+@pytest.mark.parametrize("case", ["free", "disturbed", "progress", "leaves range", "residual", "last step"])
 def test_passive_step_loop_equals_step_by_step(p2us_fast, monkeypatch, case):
     """A passive run in the C step loop (one call for all 400 steps, or one per 256-step block with a
     disturbance or a progress bar) gives the step-by-step run's log bit for bit: states, residuals,
     disturbances, and a failure inside the loop (limits; a residual above the tolerance) at the same
-    step with the same message."""
+    step with the same message; "last step": 256 disturbed steps whose last one fails the residual
+    check (the disturbance row of that state, the first of a new block, logged as well)."""
     from p2us_pin.core import simulate as S
 
     _, spring, q0, v0, _ = _setup("p2us")
-    kw = dict(spring=spring, disturbance=_Wave() if case == "disturbed" else None, progress=case == "progress")
+    dist = {"disturbed": _Wave(), "last step": _Kick()}.get(case)
+    kw = dict(spring=spring, disturbance=dist, progress=case == "progress")
     if case == "leaves range":
         q0, v0, kw = p2us_fast.assemble([0.08, 0.09, 0.07]), None, {}
-    dt = 1e-3
-    if case == "residual":  # 10 ms steps, faster: residuals of ~1e-13 m, some above the tolerance
+    dt, steps = 1e-3, 256 if case == "last step" else 400
+    if case in ("residual", "last step"):  # 10 ms steps, faster: residuals of ~1e-13 m, some above the tolerance
         dt, v0 = 1e-2, 3.0 * v0
-        res = pp.simulate(p2us_fast, None, 400 * dt, dt, q0, v0, **kw).residual
-        kw["residual_tol"] = float(np.quantile(res, 0.98))
+        res = pp.simulate(p2us_fast, None, steps * dt, dt, q0, v0, **kw).residual
+        kw["residual_tol"] = float(np.quantile(res, 0.98)) if case == "residual" else float(res[:-1].max())
     logs = []
     for least in (1, 10**9):  # (10**9: the step loop is not used, every step is one call)
         monkeypatch.setattr(S, "STEP_LOOP_MIN_STEPS", least)
         try:
-            logs.append(pp.simulate(p2us_fast, None, 400 * dt, dt, q0, v0, **kw))
+            logs.append(pp.simulate(p2us_fast, None, steps * dt, dt, q0, v0, **kw))
         except pp.SimulationDiverged as exc:
             logs.append(exc.log)
     a, b = logs
-    fails = case in ("leaves range", "residual")
+    fails = case in ("leaves range", "residual", "last step")
     assert not fails or (a.meta["failure"] == b.meta["failure"] and 2 < len(a.t) < 400)
-    assert case != "residual" or "residual" in a.meta["failure"]
+    assert case not in ("residual", "last step") or "residual" in a.meta["failure"]
+    assert case != "last step" or (len(a.t) == steps + 1 and np.abs(a.disturbance[-1]).max() > 1.0)
     assert a.meta["completed"] == (not fails)
     for name in ("t", "q", "v", "tau", "disturbance", "residual", "kinetic"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

@@ -23,20 +23,34 @@ def test_tune_is_seeded_and_improves_on_the_start(tmp_path):
         assert lo <= a["gains"][k] <= hi
 
 
-def test_tuning_on_the_compiled_backend_finds_the_interpreted_gains():
-    """ABS tuned by the same seeded search on both backends: the same evaluations give the same
-    harmonies (objectives equal to 1e-8 relative), so the same gains."""
+def test_tuning_on_the_compiled_backend_finds_the_interpreted_gains(monkeypatch):
+    """ABS tuned by the same seeded search on both backends (every evaluation's run on the backend
+    asked for): the same evaluations give the same harmonies (objectives equal to 1e-8 relative), so
+    the same gains."""
     import tomllib
     import warnings
 
+    from p2us_pin.core import simulate as S
+
+    ran = []
+    plain = S.simulate
+
+    def recording(*a, **k):
+        log = plain(*a, **k)
+        ran.append(log.meta["backend"])
+        return log
+
+    monkeypatch.setattr(S, "simulate", recording)
     with open(bundled_config_path("p2us_maneuver1"), "rb") as f:
         cfg = tomllib.load(f)
     out = {}
     for backend in ("interpreted", "compiled"):
         c = {**cfg, "simulation": {**cfg.get("simulation", {}), "backend": backend}}
+        ran.clear()
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)  # (a fallback to the interpreted path would warn)
             out[backend] = tune_scenario(c, "ABS", horizon=0.3, seed=3, hms=4, iterations=6)
+        assert len(ran) >= out[backend]["evaluations"] and set(ran) == {backend}
     a, b = out["interpreted"], out["compiled"]
     assert a["gains"] == b["gains"] and a["penalised"] == b["penalised"]
     assert b["objective"] == pytest.approx(a["objective"], rel=1e-8)

@@ -17,7 +17,7 @@ Two functions are compiled:
     the interpreted ones to round-off (tests: 1e-12); ``singular``: max(largest |S| entry, Frobenius
     condition number of M_r).
 
-``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, residual, limit violation)``
+``step(q, u, F, k, rest, h, p, lo, hi) -> (q+, v+, u+, [residual, limit violation])``
     one RK4 step of the dynamics in the independent coordinates ``(q_i, u)`` (``v = S(q) u``). The
     stage configurations are the second-order expansion of the loop manifold about ``q_k``,
     ``q_k (+) (S_k dq_i + a_c (c h)^2 / 2)`` with ``a_c`` the loop acceleration at zero independent
@@ -47,6 +47,7 @@ integration error (tests: 1e-9 over 0.2 s).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import shutil
@@ -132,7 +133,9 @@ CASADI_SYMBOL_EXPORT int p2us_step_loop(int n, int nq, int nv, int ni, int wrap,
 """
 
 
+@functools.lru_cache(maxsize=1)
 def _cpu() -> str:
+    """The machine and CPU model (part of the cache key; read once per process)."""
     import platform
 
     name = platform.machine()
@@ -143,6 +146,8 @@ def _cpu() -> str:
     except OSError:
         pass
     return name + "|" + platform.processor()
+
+
 _REGISTRY: dict[str, "CompiledDynamics"] = {}
 
 
@@ -752,14 +757,18 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
                     tau[ia] += ca.dot(Va, F) + (0 if Wa is None or nb is None else ca.dot(Wa, nb))
         return Mf, tau
 
-    def project_sym(Mf, S, with_ms=False):
-        """S^T M S (upper triangle computed, mirrored) for M given as {(a, b): M_ab, a <= b} (with_ms:
-        and M S)."""
+    def full_matrix(Mf):
+        """The symmetric nv x nv matrix of {(a, b): M_ab, a <= b} (entries absent: structural zeros)."""
         Ms = ca.SX(nv, nv)
         for (a, b), e in Mf.items():
             Ms[a, b] = e
             Ms[b, a] = e
-        MS = ca.mtimes(Ms, S)
+        return Ms
+
+    def project_sym(Mf, S, with_ms=False):
+        """S^T M S (upper triangle computed, mirrored) for M given as {(a, b): M_ab, a <= b} (with_ms:
+        and M S)."""
+        MS = ca.mtimes(full_matrix(Mf), S)
         n = S.shape[1]
         out = ca.SX(n, n)
         for a in range(n):
@@ -815,10 +824,7 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     # supporting joints' columns only (J_i: 6 x nv_i)
     grav = ca.SX(-T.gravity.reshape(3, 1))
     Mf, tau_g = joint_space(q, R, t, Jc, lambda j, cw, Rt, Ib, mass, wb: (mass * grav, None))
-    Ms = ca.SX(nv, nv)
-    for (a, b), e in Mf.items():
-        Ms[a, b] = e
-        Ms[b, a] = e
+    Ms = full_matrix(Mf)
     Mr = project_sym(Mf, S)
     Gr = ca.mtimes(S.T, tau_g)
     Cf = ca.SX(nv, nv)

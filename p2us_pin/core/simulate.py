@@ -90,9 +90,10 @@ class SimulationLog:
     va: np.ndarray
     tau: np.ndarray  # actuator efforts applied from t[i] to t[i+1]
     disturbance: np.ndarray
-    residual: np.ndarray  # loop-closure residual [m]: exact at t = 0 and at the end; in between the
-    # residual of each RK4 result before its projection onto the loops (an upper bound: the projected
-    # state is one Newton step closer, ~residual^2)
+    residual: np.ndarray  # loop-closure residual [m]: exact at t = 0 and at the end; in between, on the
+    # interpreted path the residual of each RK4 result before its projection onto the loops (an upper
+    # bound: the projected state is one Newton step closer, ~residual^2), on the compiled path that of
+    # the step's end point after its Newton iteration
     x: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     kinetic: np.ndarray = field(default_factory=lambda: np.zeros(0))
     potential: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -160,13 +161,22 @@ def _passive_steps(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturban
     step-by-step loop, or a progress bar). The same checks as the step-by-step loop, in its order:
     the initial state (finite, in range, loop residual), then per step NaN, limits and residual (the
     loop stops after the first failing step; the log ends there with the step-by-step loop's
-    message). Returns (k, failure): k the last logged step (n when every step passed; the loop then
-    only ends the log), failure None or the message."""
+    message; the disturbance rows as it logs them, up to that state). Returns (k, failure): k the last
+    logged step (n when every step passed; the loop then only ends the log), failure None or the
+    message."""
     n = len(T) - 1
     iq = robot.idx_qa
     Q[0], V[0] = q, v
     qa = q[iq]
     t0 = float(T[0])
+
+    h = float(T[1] - T[0])
+
+    def disturbance_block_at(kk):
+        """The disturbance rows the step-by-step loop logs at state kk that passed the NaN and limit
+        checks: a new block at every multiple of DIST_CHUNK (before its residual check)."""
+        if disturbance is not None and kk % DIST_CHUNK == 0:
+            DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
 
     if not np.isfinite(q.sum() + v.sum()):
         return 0, _diverged(t0, "NaN in the state")
@@ -174,9 +184,9 @@ def _passive_steps(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturban
         return 0, _out_of_range(robot, t0, qa, lo, hi)
     RES[0] = res0
     if res0 > residual_tol:
+        disturbance_block_at(0)
         return 0, _residual_too_large(t0, res0, residual_tol)
     loop = fast.cd.step_loop()
-    h = float(T[1] - T[0])
     fast.cd._sh[0] = h  # (the step of the loop: the library's shared h)
     U = np.empty((n + 1, robot.ni))
     U[0] = v[robot.idx_vi]
@@ -207,10 +217,10 @@ def _passive_steps(fast, robot, Q, V, DIST, RES, T, q, v, res0, tau_a, disturban
         if r != r or (has_limits and not viol <= 0.0):
             RES[kk] = 0.0
             return kk, (_diverged(t, "NaN in the state") if r != r else _out_of_range(robot, t, Q[kk][iq], lo, hi))
-        if disturbance is not None and kk % DIST_CHUNK == 0 and kk < n:  # (the loop logs the next block there)
-            DIST[kk:kk + DIST_CHUNK] = _stage_disturbances(disturbance, T[kk:kk + DIST_CHUNK], h, robot.na)[:, 0]
+        disturbance_block_at(kk)
         RES[kk] = r
         return kk, _residual_too_large(t, r, residual_tol)
+    disturbance_block_at(n)
     return n, None
 
 
@@ -322,9 +332,9 @@ def simulate(
     coordinates with the loops closed by Newton at the end of every step; it takes efforts held
     over the step and time-only disturbances (``time_only = True``: ``disturbance(t)`` with ``t`` a
     float or a column of times, giving one row of efforts per time; it is called once per 256 steps
-    with all their stage times). With a continuous actuation
-    model, a state-dependent disturbance or the semi-implicit integrator it warns in one line and
-    the interpreted step runs. Controllers get ``nominal.reduced_terms`` either way.
+    with all their stage times). A continuous actuation model rides in the generated step where it
+    has a symbolic form (:meth:`Actuation.symbolic`); without one, with a state-dependent disturbance
+    or the semi-implicit integrator it warns in one line and the interpreted step runs. Controllers get ``nominal.reduced_terms`` either way.
 
     Raises :class:`SimulationDiverged` (with ``.log`` up to the last good step) on NaN, loss of
     loop closure (residual above ``residual_tol``) or an actuated joint leaving its limits.
@@ -556,7 +566,7 @@ def simulate(
                     tau_a = tau_a.reshape(robot.na)
             TAU[k] = tau_a
             d1 = None
-            if disturbance is not None:
+            if disturbance is not None and not passive:  # (a passive run's rows: logged by _passive_steps)
                 if fast is None:
                     d1 = DIST[k] = disturbance(t, qa, va)
                 else:  # time-only: the compiled step's three stage times, DIST_CHUNK steps per call

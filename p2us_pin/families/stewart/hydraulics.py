@@ -272,11 +272,10 @@ class HydraulicActuation(_LegActuation):
         n = self.n
         A1, A2, b = self._c[3], self._c[4], self._c[9]
         y, yd = q[self._iq], v[self._iv]
-        if self.stops.engaged(y):
-            return A1 * xa[n:2 * n] - A2 * xa[2 * n:] - b * yd + self.stops.force(y, yd)
-        # (in Python floats, the same operations, + 0.0 the cushions' zero: ~3x cheaper for six legs)
+        # (per leg in Python floats, the same operations as the array form: ~3x cheaper for six legs)
+        s = self.stops.force(y, yd).tolist() if self.stops.engaged(y) else [0.0] * n
         x, w = xa.tolist(), yd.tolist()
-        return np.array([A1 * x[n + i] - A2 * x[2 * n + i] - b * w[i] + 0.0 for i in range(n)])
+        return np.array([A1 * x[n + i] - A2 * x[2 * n + i] - b * w[i] + s[i] for i in range(n)])
 
     def project(self, t, dt, xa):
         Ps, Pr = self._c[0], self._c[1]
