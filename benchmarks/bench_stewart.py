@@ -8,8 +8,9 @@ peer measured in the same process, with ideal force actuators. The hydraulic mod
 the step (constrained dynamics, projection onto the loops, the nominal model's reduced terms for the
 controllers that consume them, logging). ``cpu_s`` is the process time: on a shared machine wall / cpu says how much of the wall time
 was waiting for a core. Each run on both backends (``--backends``): interpreted, and compiled (the
-hydraulic states integrated inside the generated step, so ``rate`` is not called there and
-"hydraulics" is the Python ``force`` logged per step and ``project``). Prints one JSON object per line.
+hydraulic states integrated inside the generated step, which also returns the leg forces a run logs,
+so ``rate`` is not called there, ``force`` only for the last state, and "hydraulics" is essentially
+``project``). Prints one JSON object per line.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_stewart.py [--duration 10] [--controllers "Type II" "PD+G"]
 [--backends interpreted compiled]``.

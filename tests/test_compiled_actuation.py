@@ -52,6 +52,13 @@ def _both(robot, make, duration, q0, v0, **kw):
     return out
 
 
+def _assert_logged_efforts_are_the_models_force(log, act):
+    """The compiled run's logged efforts (the generated step's first-stage force) = the model's Python
+    ``force`` at the logged states, commands and actuator states."""
+    want = np.array([act.force(t, q, v, x, u) for t, q, v, x, u in zip(log.t, log.q, log.v, log.xa, log.command)])
+    np.testing.assert_allclose(log.tau, want, rtol=1e-12, atol=1e-9)
+
+
 def test_hydraulic_force_loop_run_matches_the_interpreted_step(robot):
     """PD + gravity through the valve force loop tracking a heave motion: legs to 1e-10 m, pressures to
     1e-9 relative, commands and efforts to round-off of the same law; the loops stay closed."""
@@ -68,8 +75,9 @@ def test_hydraulic_force_loop_run_matches_the_interpreted_step(robot):
                               HP.spool_tau)
         return ctrl, HydraulicActuation(HP)
 
-    a, _, b, _ = _both(robot, make, 0.3, robot.assemble(np.zeros(6)), np.zeros(robot.nv), control_dt=2e-3,
-                       reference=ref)
+    a, _, b, act_b = _both(robot, make, 0.3, robot.assemble(np.zeros(6)), np.zeros(robot.nv), control_dt=2e-3,
+                           reference=ref)
+    _assert_logged_efforts_are_the_models_force(b, act_b)
     assert np.abs(a.qa - b.qa).max() < 1e-10
     assert np.abs(a.xa - b.xa).max() / HP.supply_pressure < 1e-9
     assert np.abs(a.tau - b.tau).max() < 1e-4  # [N], of forces ~1e4 N
@@ -100,8 +108,9 @@ def test_end_stop_cushions_act_inside_the_compiled_stages(robot):
     stop, inside the stroke) and both steps give the same motion."""
     stops = EndStops(HP.end_stop, HP.end_stop_stiffness, HP.end_stop_damping)
     make = lambda: (ConstantCommand(np.full(6, 4e4), "effort"), IdealLegActuation(5e4, stops))  # noqa: E731
-    a, _, b, _ = _both(robot, make, 0.6, robot.q_home, np.zeros(robot.nv))
+    a, _, b, act_b = _both(robot, make, 0.6, robot.q_home, np.zeros(robot.nv))
     assert HP.end_stop < np.abs(b.qa).max() < 0.35
+    _assert_logged_efforts_are_the_models_force(b, act_b)  # (cushions engaged)
     assert np.abs(a.qa - b.qa).max() < 1e-7
 
 

@@ -36,9 +36,10 @@ open-loop simulations and batches of plants run without a Python call per step (
 
 With a continuous actuation model given as expressions (:class:`~p2us_pin.core.actuation.SymbolicActuation`),
 a library of its own holds ``step(q, u, F, k, rest, h, p, lo, hi, xa, cmd, ap) -> (q+, v+, u+,
-checks, xa+)``: the model's states ride in the same RK4 stages as ``(q_i, u)``, its force at each
-stage added to ``F`` (which then holds a disturbance only); no ``terms`` (the controller's model uses
-the plain library) and no step loop.
+checks, xa+, force)``: the model's states ride in the same RK4 stages as ``(q_i, u)``, its force at
+each stage added to ``F`` (which then holds a disturbance only), ``force`` that of the first stage
+(the efforts a run logs for the step); no ``terms`` (the controller's model uses the plain library)
+and no step loop.
 
 The same ODE as the interpreted integrator (RK4 on the full state with a projection after each
 step), integrated in other coordinates: both are 4th order, their trajectories agree to the
@@ -65,7 +66,7 @@ from .errors import SingularityError
 from .terms import ReducedTerms
 
 #: bump when the generated code changes (part of the cache key)
-CODE_VERSION = "18"
+CODE_VERSION = "19"
 #: compiler flags (part of the cache key, with the CPU model: -march=native code is machine-specific).
 #: -O3 -march=native: 5-10 % faster steps than -O2 here (alternated rounds), the same compile time;
 #: -O2 ~20 % faster than -O1, compile ~1.5x longer; -fno-semantic-interposition lets the compiler inline
@@ -353,6 +354,7 @@ class CompiledDynamics:
         # actuator states in and out, the held command and the actuation parameters (libraries with a
         # continuous actuation model; the parameters survive a fork)
         self._sx, self._sxn, self._scmd = np.zeros(self.nx), np.zeros(self.nx), np.zeros(self.ncmd)
+        self._sfa = np.zeros(self.na if self.actuation_key else 0)  # the model's force at the step's start
         old = getattr(self, "_sap", None)
         self._sap = np.zeros(self.nap) if old is None else old.copy()
         self._sbuf, self._scall = self._bind_step(self._sq, self._su, self._sqn, self._svn, self._sun, self._schk,
@@ -362,13 +364,14 @@ class CompiledDynamics:
     def _bind_step(self, q, u, q_next, v_next, u_next, checks, x=None, x_next=None):
         """A buffer of the step function reading (q, u) and writing (q+, v+, u+, [residual, violation]);
         efforts, springs, h, inertias and limits: this object's arrays. With actuator states it reads
-        ``x`` and writes ``x_next`` (the command and the actuation parameters: this object's)."""
+        ``x`` and writes ``x_next`` (the command, the actuation parameters and the model's force at the
+        step's start, :attr:`_sfa`: this object's)."""
         buf, call = self._step.buffer()
         args = (q, u, self._sF, self._sk, self._srest, self._sh, self._sp, self._slo, self._shi)
         res = (q_next, v_next, u_next, checks)
         if self.actuation_key:
             args += (x, self._scmd, self._sap)
-            res += (x_next,)
+            res += (x_next, self._sfa)
         for i, a in enumerate(args):
             buf.set_arg(i, memoryview(a))
         for i, a in enumerate(res):
@@ -479,6 +482,7 @@ class Stepper:
         self.checks = np.zeros(2)
         self.F = cd._sF
         self.command = cd._scmd
+        self.force = cd._sfa  # (with a continuous actuation model: its force at the last step's start)
         cd._sh[0] = h
         ab = cd._bind_step(self._q[0], self._u[0], self._q[1], self._v[1], self._u[1], self.checks,
                            self._x[0], self._x[1])
@@ -630,7 +634,8 @@ def batch_stepper(robots) -> BatchStep:
 
 def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation | None = None):
     """The CasADi functions ``terms`` and ``step`` of ``robot`` (see the module docstring); with
-    ``actuation`` the step also integrates its states (inputs ``xa``, ``cmd``, ``ap``, result ``xa_next``)."""
+    ``actuation`` the step also integrates its states (inputs ``xa``, ``cmd``, ``ap``, results ``xa_next``
+    and ``force``, the model's force at the step's start)."""
     import casadi as ca
 
     if final_newton < 1:
@@ -1035,22 +1040,23 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
                             opts)
 
     def actuated(E, Qs, Us, Xs):
-        """Stage efforts with the actuation model's force, and its state rate (None without one)."""
+        """Stage efforts with the actuation model's force, its state rate and that force (None, None
+        without a model)."""
         if not has_act:
-            return E, None
+            return E, None, None
         fx, rx = f_act(ca.vertcat(*[Qs[i] for i in qa]), ca.vertcat(*[Us[k] for k in aq]), Xs, CMD, AP)
-        return E + fx, rx
+        return E + fx, rx, fx
 
-    E1, r1 = actuated(f_eff0(Q, F[:, 0], K, REST), Q, U, X if has_act else None)
+    E1, r1, fx1 = actuated(f_eff0(Q, F[:, 0], K, REST), Q, U, X if has_act else None)
     ud1, ac1, S1 = f_dyn(Q, U, E1, P)
     Q2, U2, E2 = f_stage(Q, QA0, U, U, ud1, S1, ac1, 0.5 * H, F[:, 1], K, REST)
-    E2, r2 = actuated(E2, Q2, U2, X + 0.5 * H * r1 if has_act else None)
+    E2, r2, _ = actuated(E2, Q2, U2, X + 0.5 * H * r1 if has_act else None)
     ud2, _, _ = f_dyn(Q2, U2, E2, P)
     Q3, U3, E3 = f_stage(Q, QA0, U, U2, ud2, S1, ac1, 0.5 * H, F[:, 1], K, REST)
-    E3, r3 = actuated(E3, Q3, U3, X + 0.5 * H * r2 if has_act else None)
+    E3, r3, _ = actuated(E3, Q3, U3, X + 0.5 * H * r2 if has_act else None)
     ud3, _, _ = f_dyn(Q3, U3, E3, P)
     Q4, U4, E4 = f_stage(Q, QA0, U, U3, ud3, S1, ac1, H, F[:, 2], K, REST)
-    E4, r4 = actuated(E4, Q4, U4, X + H * r3 if has_act else None)
+    E4, r4, _ = actuated(E4, Q4, U4, X + H * r3 if has_act else None)
     ud4, _, _ = f_dyn(Q4, U4, E4, P)
     Qn, Vn, Un, RES = f_final(Q, QA0, U, U2, U3, U4, ud1, ud2, ud3, ud4, S1, ac1, H)
     QAn = ca.vertcat(*[Qn[i] for i in qa])
@@ -1060,9 +1066,9 @@ def build_functions(robot, final_newton: int = 1, actuation: SymbolicActuation |
     names_out = ["q_next", "v_next", "u_next", "checks"]
     if has_act:
         ins += [X, CMD, AP]
-        outs.append(X + H / 6 * (r1 + 2 * r2 + 2 * r3 + r4))
+        outs += [X + H / 6 * (r1 + 2 * r2 + 2 * r3 + r4), fx1]
         names_in += ["xa", "cmd", "ap"]
-        names_out.append("xa_next")
+        names_out += ["xa_next", "force"]  # (force: the model's at the step's start, its first stage's)
     f_step = ca.Function("step", ins, outs, names_in, names_out)
     return f_terms, f_step
 

@@ -559,12 +559,15 @@ def simulate(
                     if not isfinite(fsum(command)):
                         failure = _diverged(t, "the controller returned a non-finite command")
                         break
-            if actuation is not None:
+            if actuation is None:
+                TAU[k] = tau_a
+            else:
                 XA[k], UC[k] = xa, command
-                tau_a = np.asarray(actuation.force(t, q, v, xa, command), float)
-                if tau_a.shape != na_shape:
-                    tau_a = tau_a.reshape(robot.na)
-            TAU[k] = tau_a
+                if not (cont and fast is not None and k < n):  # (else the compiled step returns it: logged after it)
+                    tau_a = np.asarray(actuation.force(t, q, v, xa, command), float)
+                    if tau_a.shape != na_shape:
+                        tau_a = tau_a.reshape(robot.na)
+                    TAU[k] = tau_a
             d1 = None
             if disturbance is not None and not passive:  # (a passive run's rows: logged by _passive_steps)
                 if fast is None:
@@ -587,6 +590,8 @@ def simulate(
                 RES[k] = res
                 if res > residual_tol:
                     failure = _residual_too_large(t, RES[k], residual_tol)
+                    if cont:  # (the step that returns the model's force is not taken)
+                        TAU[k] = actuation.force(t, q, v, xa, command)
                     break
                 # efforts at t, t + h/2, t + h (held command, time-only disturbance at the stage times)
                 if cont:  # the model's efforts are computed in the step's stages; F: the disturbance
@@ -604,6 +609,7 @@ def simulate(
                 v[...] = vn
                 res, viol = checks.tolist()
                 if cont:  # the states of the step, brought inside their bounds (in place: the next step reads them)
+                    TAU[k] = stepper.force  # (the model's force at the step's start, computed in its first stage)
                     xn = stepper.xa()
                     xa = actuation.project(t, h, xn)
                     if xa is not xn:
