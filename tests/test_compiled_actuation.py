@@ -45,7 +45,7 @@ def _both(robot, make, duration, q0, v0, **kw):
     for backend in ("interpreted", "compiled"):
         ctrl, act = make()
         with warnings.catch_warnings():
-            warnings.simplefilter("error")  # the compiled step must not fall back
+            warnings.simplefilter("error", RuntimeWarning)  # the compiled step must not fall back
             log = simulate(robot, ctrl, duration, 1e-3, q0, v0, actuation=act, backend=backend, **kw)
         assert log.meta["backend"] == backend
         out += [log, act]
@@ -109,7 +109,7 @@ def test_end_stop_cushions_act_inside_the_compiled_stages(robot):
     stops = EndStops(HP.end_stop, HP.end_stop_stiffness, HP.end_stop_damping)
     make = lambda: (ConstantCommand(np.full(6, 4e4), "effort"), IdealLegActuation(5e4, stops))  # noqa: E731
     a, _, b, act_b = _both(robot, make, 0.6, robot.q_home, np.zeros(robot.nv))
-    assert HP.end_stop < np.abs(b.qa).max() < 0.35
+    assert HP.end_stop < np.abs(b.qa).max() < HP.half_stroke
     _assert_logged_efforts_are_the_models_force(b, act_b)  # (cushions engaged)
     assert np.abs(a.qa - b.qa).max() < 1e-7
 

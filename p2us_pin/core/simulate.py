@@ -297,6 +297,16 @@ def log_values(robot: Robot, n_steps: float, n_states: int = 0, n_commands: int 
     return (float(n_steps) + 1.0) * per
 
 
+def use_backend(backend: str, *robots) -> None:
+    """Put the plant and controller models of a run on ``backend``'s dynamics where it is
+    ``"compiled"`` (each robot keeps its inertias; None entries and repeats skipped)."""
+    if backend != "compiled":
+        return
+    for rb in {id(r): r for r in robots if r is not None}.values():
+        if rb.backend != "compiled":
+            rb.set_backend("compiled")
+
+
 def simulate(
     robot: Robot,
     controller: Callable | None = None,

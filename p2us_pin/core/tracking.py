@@ -301,7 +301,7 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
     ideal tables: the exact state and ideal actuators (the controller is not wrapped)."""
     from .metrics import tracking_metrics
     from .sensing import SampledLoop, wrap
-    from .simulate import simulate
+    from .simulate import simulate, use_backend
 
     s = {**SIM_DEFAULTS, **(sim or {})}
     r0 = ref_fn(0.0)
@@ -310,10 +310,7 @@ def simulate_controller(plant, nominal, ctrl, ref_fn, dist, sim: dict, label: st
     if hasattr(ctrl, "reset"):
         ctrl.reset()
     kw = {"residual_tol": s["residual_tol"]} if "residual_tol" in s else {}
-    if s["backend"] == "compiled":  # plant and controller model (each keeps its inertias)
-        for rb in {id(r): r for r in (plant, nominal) if r is not None}.values():
-            if rb.backend != "compiled":
-                rb.set_backend("compiled")
+    use_backend(s["backend"], plant, nominal)
     loop = loop or {}
     run_ctrl = wrap(ctrl, nominal, loop.get("sensing"), loop.get("actuation"), float(s["control_dt"]))
     try:

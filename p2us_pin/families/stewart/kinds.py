@@ -95,7 +95,7 @@ class StewartTrackingKind(ScenarioKind):
         return Prepared(specs, ctx)
 
     def run(self, spec: RunSpec, progress: bool = False) -> dict:
-        from ...core.simulate import simulate
+        from ...core.simulate import simulate, use_backend
 
         cfg = StewartFile.model_validate(spec.config)
         r = spec.run
@@ -113,10 +113,7 @@ class StewartTrackingKind(ScenarioKind):
         q0 = plant.assemble(np.asarray(r0.qa, float))
         v0 = plant.velocity_from_actuated(q0, np.asarray(r0.va, float))
         s = cfg.simulation
-        if s.backend == "compiled":  # plant and controller model (each keeps its inertias)
-            for rb in (plant, nominal):
-                if rb.backend != "compiled":
-                    rb.set_backend("compiled")
+        use_backend(s.backend, plant, nominal)
         try:
             log = simulate(plant, ctrl, s.duration, s.dt, q0, v0, control_dt=s.control_dt, nominal=nominal,
                            reference=ref_fn, actuation=act, integrator=s.integrator, progress=progress,
